@@ -1,0 +1,75 @@
+cmake_minimum_required(VERSION 3.23)
+project(granum VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Header-only C++20 discrete particle simulation of granular materials")
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP COMPONENTS CXX)
+
+# --- granum::granum: the library (Eigen; OpenMP when available) ------------------------------
+add_library(granum INTERFACE)
+add_library(granum::granum ALIAS granum)
+target_compile_features(granum INTERFACE cxx_std_20)
+target_include_directories(granum INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(granum INTERFACE Eigen3::Eigen)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(granum INTERFACE OpenMP::OpenMP_CXX)
+endif()
+
+# --- granum::odeint: the constitutive-model companion (Boost.Odeint headers) -----------------
+find_package(Boost 1.74)
+set(granum_targets granum)
+if(Boost_FOUND)
+  add_library(granum_odeint INTERFACE)
+  add_library(granum::odeint ALIAS granum_odeint)
+  set_target_properties(granum_odeint PROPERTIES EXPORT_NAME odeint)
+  target_link_libraries(granum_odeint INTERFACE granum Boost::headers)
+  list(APPEND granum_targets granum_odeint)
+  set(GRANUM_WITH_ODEINT ON)
+else()
+  set(GRANUM_WITH_ODEINT OFF)
+  message(STATUS "granum: Boost headers not found, granum::odeint is not built")
+endif()
+
+# --- install + export -------------------------------------------------------------------------
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS ${granum_targets} EXPORT granumTargets)
+set(granum_cmake_dir ${CMAKE_INSTALL_DATADIR}/cmake/granum)
+install(EXPORT granumTargets NAMESPACE granum:: DESTINATION ${granum_cmake_dir})
+configure_package_config_file(cmake/granumConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/granumConfig.cmake INSTALL_DESTINATION ${granum_cmake_dir})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/granumConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/granumConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/granumConfigVersion.cmake
+        DESTINATION ${granum_cmake_dir})
+
+# --- tests, examples, benchmarks: only for the top-level project -----------------------------
+if(PROJECT_IS_TOP_LEVEL)
+  option(GRANUM_BUILD_TESTS "Build granum's tests" ON)
+  option(GRANUM_BUILD_EXAMPLES "Build granum's example programs" ON)
+  option(GRANUM_BUILD_BENCHMARKS "Build granum's benchmarks" ON)
+  find_program(GRANUM_CCACHE ccache)
+  if(GRANUM_CCACHE)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${GRANUM_CCACHE})
+  endif()
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+  endif()
+  add_library(granum_warnings INTERFACE)
+  target_compile_options(granum_warnings INTERFACE -Wall -Wextra -Wpedantic)
+  if(GRANUM_BUILD_EXAMPLES)
+    add_subdirectory(examples)
+  endif()
+  if(GRANUM_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+  endif()
+  if(GRANUM_BUILD_BENCHMARKS)
+    add_subdirectory(benchmarks)
+  endif()
+endif()

@@ -1,0 +1,111 @@
+#pragma once
+// Drivers: free functions that run a stepper on a system with observers (odeint's shape, with
+// a result object and observers that may end the run).
+//
+// An observer is a callable obs(const System&, const Particles&, const step_info&) returning
+// void or observer_action; it sees the state after every step (and the initial one, step 0),
+// must not change the run, and may ask it to stop. every(k, obs) thins it out; stop_when(pred)
+// turns a predicate into a stop condition.
+
+#include <cmath>
+#include <cstddef>
+#include <string>
+#include <type_traits>
+#include <utility>
+
+#include "granum/core/error.hpp"
+#include "granum/core/run_result.hpp"
+#include "granum/integrate/time_step.hpp"
+
+namespace granum {
+
+struct step_info {
+  std::size_t step;  ///< steps taken in this run
+  double time;       ///< simulated time [s]
+  double dt;         ///< the step [s]
+};
+
+enum class observer_action { proceed, stop };
+
+namespace detail {
+template <class Obs, class System, class Particles>
+observer_action call_observer(Obs& obs, const System& sys, const Particles& p, const step_info& s) {
+  if constexpr (std::is_void_v<decltype(obs(sys, p, s))>) {
+    obs(sys, p, s);
+    return observer_action::proceed;
+  } else {
+    return obs(sys, p, s);
+  }
+}
+}  // namespace detail
+
+/// Calls obs on every k-th step (and step 0).
+template <class Obs>
+auto every(std::size_t k, Obs obs) {
+  if (k == 0) throw invalid_input("every(k, ...) needs k >= 1");
+  return [k, obs = std::move(obs)](const auto& sys, const auto& p, const step_info& s) mutable {
+    if (s.step % k != 0) return observer_action::proceed;
+    return detail::call_observer(obs, sys, p, s);
+  };
+}
+
+/// Stops the run when pred(sys, p, info) is true.
+template <class Pred>
+auto stop_when(Pred pred) {
+  return [pred = std::move(pred)](const auto& sys, const auto& p, const step_info& s) mutable {
+    return pred(sys, p, s) ? observer_action::stop : observer_action::proceed;
+  };
+}
+
+/// Overlap fraction δ/(r_i + r_j) above which a run is declared diverged.
+inline constexpr double divergence_overlap = 0.5;
+
+/// Runs `steps` steps of size dt from the system's current time.
+template <class Stepper, class System, class Particles, class... Observers>
+run_result integrate_steps(const Stepper& stepper, System& sys, Particles& p, double dt,
+                           std::size_t steps, Observers&&... observers) {
+  run_result result;
+  result.warnings = check_time_step(sys.law(), p, dt);
+  sys.prepare(p);
+  const double t0 = sys.boundary().time();
+  result.time = t0;
+  auto observe = [&](std::size_t n, double t) {
+    [[maybe_unused]] const step_info info{n, t, dt};
+    bool stop = false;
+    ((stop = (detail::call_observer(observers, sys, p, info) == observer_action::stop) || stop), ...);
+    return stop;
+  };
+  if (observe(0, t0)) {
+    result.status = run_status::stopped;
+    result.message = "stopped by an observer at step 0";
+    return result;
+  }
+  for (std::size_t n = 0; n < steps; ++n) {
+    const double t = t0 + double(n) * dt;
+    const double t_next = t0 + double(n + 1) * dt;
+    const double kinetic = stepper.do_step(sys, p, t, t_next - t);
+    result.steps = n + 1;
+    result.time = t_next;
+    if (!std::isfinite(kinetic)) {
+      result.status = run_status::diverged;
+      result.message = detail::concat("the run went unstable at step ", n + 1, " (t = ", t_next,
+                                      " s): the kinetic energy is not finite");
+      return result;
+    }
+    if (sys.options().track_energy && sys.flows().max_relative_overlap > divergence_overlap) {
+      result.status = run_status::diverged;
+      result.message = detail::concat(
+          "the run went unstable at step ", n + 1, " (t = ", t_next, " s): an overlap reached ",
+          sys.flows().max_relative_overlap, " of the contact distance");
+      return result;
+    }
+    if (observe(n + 1, t_next)) {
+      result.status = run_status::stopped;
+      result.message = detail::concat("stopped by an observer at step ", n + 1);
+      return result;
+    }
+  }
+  return result;
+}
+
+}  // namespace granum

@@ -1,0 +1,122 @@
+#pragma once
+// The two variants of the model in the seed paper, as policies (concept ConstitutiveModel), and the
+// two choices of the pressure in the stress anisotropy S (concept StressRatioReference).
+//
+//   original_model<R>   β_p = 0, β_A free: Magnanimo & Luding (Granular Matter 13, 225 (2011),
+//                       doi:10.1007/s10035-011-0266-3) as the seed summarises it (eqs. 2–6).
+//                       Default R = current_pressure (S of eq. 4).
+//   improved_model<R>   the seed's modification: pressure stabilisation β_p (σ^h_steady − σ^h)|δγ|
+//                       (eq. 7) and β_A tied to the limit-cycle condition β_A = ξ = 2G/(σ^h_steady
+//                       s_max) (eq. 12). Default R = steady_pressure (S of eq. 9), the paper's "small
+//                       modification in the definition of the stress anisotropy": with the current
+//                       pressure in S and Table 2's values the pressure grows instead of falling.
+//
+// Both share the tangent of eqs. 3–5 and 7; see parameters.hpp for the incremental law.
+
+#include <limits>
+#include <string>
+#include <utility>
+
+#include "granum/core/error.hpp"
+#include "granum/model/concepts.hpp"
+#include "granum/model/parameters.hpp"
+
+namespace granum::model {
+
+/// S of eq. 4: τ normalised by the current pressure σ^h.
+struct current_pressure {
+  static constexpr bool uses_steady_pressure = false;
+  static constexpr const char* name = "current";
+  double reference_pressure(const parameter_set&, const state& x) const { return x.pressure; }
+};
+
+/// S of eq. 9: τ normalised by σ^h_steady (the seed's simplification that makes eqs. 10–12 exact).
+struct steady_pressure {
+  static constexpr bool uses_steady_pressure = true;
+  static constexpr const char* name = "steady";
+  double reference_pressure(const parameter_set& p, const state&) const {
+    return p.steady_pressure;
+  }
+};
+
+static_assert(StressRatioReference<current_pressure>);
+static_assert(StressRatioReference<steady_pressure>);
+
+namespace detail {
+
+/// Eqs. 3–5 and 7 at state x for loading direction d = sign(δγ).
+template <class Ratio>
+tangent magnanimo_luding_tangent(const parameter_set& p, const Ratio& ratio, const state& x,
+                                 int direction, double anisotropy_rate, double pressure_rate) {
+  const double reference = ratio.reference_pressure(p, x);
+  if (!(reference > 0)) {
+    throw run_error(concat("the pressure normalising tau in S reached ", reference,
+                           " (tau = ", x.shear_stress,
+                           "): the model is undefined at non-positive pressure"));
+  }
+  const double d = direction;
+  tangent t;
+  t.bulk = p.bulk_modulus ? 2 * *p.bulk_modulus : std::numeric_limits<double>::quiet_NaN();
+  t.anisotropy = x.anisotropy;
+  t.shear = 2 * p.shear_modulus;
+  t.stress_anisotropy = 1 - (x.shear_stress / reference) * d / p.max_stress_ratio;  // eq. 4 / 9
+  t.pressure_drift = pressure_rate * (p.steady_pressure - x.pressure);              // eq. 7
+  t.anisotropy_drift = anisotropy_rate * (d * p.max_anisotropy - x.anisotropy);     // eq. 5
+  return t;
+}
+
+}  // namespace detail
+
+/// The original model: β_p = 0, β_A free.
+template <StressRatioReference Ratio = current_pressure>
+class original_model {
+ public:
+  explicit original_model(parameter_set p, Ratio ratio = {})
+      : params_(std::move(p)), ratio_(std::move(ratio)) {
+    detail::check_common(params_, Ratio::uses_steady_pressure);
+    if (params_.pressure_rate != 0) {
+      throw invalid_input(detail::concat(
+          "the original model has no pressure stabilisation: beta_p must be 0, got ",
+          params_.pressure_rate, " (use the improved model for eq. 7)"));
+    }
+  }
+  model::tangent tangent(const state& x, int direction) const {
+    return detail::magnanimo_luding_tangent(params_, ratio_, x, direction,
+                                            params_.anisotropy_rate, 0.0);
+  }
+  const parameter_set& parameters() const { return params_; }
+  std::string name() const { return detail::concat("original (S from ", Ratio::name, " pressure)"); }
+
+ private:
+  parameter_set params_;
+  Ratio ratio_;
+};
+
+/// The improved model: pressure stabilisation (eq. 7) and β_A = 2G/(σ^h_steady s_max) (eq. 12).
+/// The anisotropy_rate of the given parameter set is replaced by the tied value.
+template <StressRatioReference Ratio = steady_pressure>
+class improved_model {
+ public:
+  explicit improved_model(parameter_set p, Ratio ratio = {})
+      : params_(std::move(p)), ratio_(std::move(ratio)) {
+    detail::check_common(params_, true);
+    params_.anisotropy_rate = params_.saturation_rate();
+  }
+  model::tangent tangent(const state& x, int direction) const {
+    return detail::magnanimo_luding_tangent(params_, ratio_, x, direction,
+                                            params_.anisotropy_rate, params_.pressure_rate);
+  }
+  const parameter_set& parameters() const { return params_; }
+  std::string name() const { return detail::concat("improved (S from ", Ratio::name, " pressure)"); }
+
+ private:
+  parameter_set params_;
+  Ratio ratio_;
+};
+
+static_assert(ConstitutiveModel<original_model<>>);
+static_assert(ConstitutiveModel<original_model<steady_pressure>>);
+static_assert(ConstitutiveModel<improved_model<>>);
+static_assert(ConstitutiveModel<improved_model<current_pressure>>);
+
+}  // namespace granum::model

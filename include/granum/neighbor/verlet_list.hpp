@@ -1,0 +1,242 @@
+#pragma once
+// Verlet neighbour list with a skin, built from a cell list (Allen & Tildesley, Computer
+// Simulation of Liquids, 2nd ed., §5.3; doi:10.1093/oso/9780198803195.001.0001).
+//
+// The list holds each pair i < j within r_list = 2 r_max + skin once, with the integer image
+// shift m of j (x_j + m ⊙ L is the image of j nearest to i at build time). Positions are wrapped
+// into the box only when the list is built, so m stays valid between builds and a branch vector is
+// x_i − x_j − m ⊙ L, exact while the box deforms (under the affine drive every position and image
+// scales together; under images_only the images carry the box's motion).
+//
+// Rebuild rule: any particle has moved (relative to the affine map of the box) more than half of
+// the skin left over by the deformation since the build,
+//   2 max_i |Δx_i| + Δ_box > skin,
+// with Δ_box = max_α |L_α/L_α^build − 1| r_list (affine drive) or max_α |L_α − L_α^build|
+// (images only), so that no pair can come within range unseen.
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <numeric>
+#include <vector>
+
+#include "granum/core/error.hpp"
+#include "granum/neighbor/image_shift.hpp"
+
+namespace granum::neighbor {
+
+struct verlet_list_options {
+  /// Skin as a fraction of the largest radius (used when skin_length is 0).
+  double skin_fraction = 0.25;
+  /// Skin as a length [m]; overrides skin_fraction when positive.
+  double skin_length = 0;
+  /// Reorder particles along the cells at every build, for memory locality.
+  bool sort_particles = true;
+};
+
+template <int D>
+  requires Dimension<D>
+class verlet_list {
+ public:
+  static constexpr int dimension = D;
+
+  verlet_list() = default;
+  explicit verlet_list(verlet_list_options options) : options_(options) {
+    require_non_negative("skin length", options.skin_length);
+    require_non_negative("skin fraction", options.skin_fraction);
+  }
+
+  double skin() const noexcept { return skin_; }
+  /// r_list = 2 r_max + skin.
+  double interaction_range() const noexcept { return range_; }
+  std::size_t rebuild_count() const noexcept { return builds_; }
+  std::size_t pair_count() const noexcept { return neighbors_.size(); }
+  const verlet_list_options& options() const noexcept { return options_; }
+
+  /// Rebuilds the list when the rule above asks for it; returns whether it did.
+  template <class Particles, class Box>
+  bool update(Particles& p, const Box& box) {
+    if (built_for_ != p.size() || needs_rebuild(p, box)) {
+      rebuild(p, box);
+      return true;
+    }
+    return false;
+  }
+
+  template <class Particles, class Box>
+  bool needs_rebuild(const Particles& p, const Box& box) const {
+    static_assert(Box::dimension == D, "verlet_list and box differ in dimension");
+    const auto& l = box.lengths();
+    double box_term = 0;
+    vec<double, D> scale;
+    for (int a = 0; a < D; ++a) {
+      if constexpr (Box::drive_type::remaps_positions) {
+        box_term = std::max(box_term, std::abs(l[a] / build_lengths_[a] - 1.0) * range_);
+        scale[a] = l[a];
+      } else {
+        box_term = std::max(box_term, std::abs(l[a] - build_lengths_[a]));
+        scale[a] = 1.0;
+      }
+    }
+    const double allowed = 0.5 * (skin_ - box_term);
+    if (allowed <= 0) return true;
+    const double allowed2 = allowed * allowed;
+    const auto& x = p.positions();
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const vec<double, D> dx = x[i] - reference_[i].cwiseProduct(scale);
+      if (dx.squaredNorm() > allowed2) return true;
+    }
+    return false;
+  }
+
+  /// Wraps positions into the box, optionally sorts particles along cells, and builds the list.
+  template <class Particles, class Box>
+  void rebuild(Particles& p, const Box& box) {
+    static_assert(Box::dimension == D, "verlet_list and box differ in dimension");
+    const auto& l = box.lengths();
+    skin_ = options_.skin_length > 0 ? options_.skin_length
+                                     : options_.skin_fraction * double(p.max_radius());
+    range_ = 2.0 * double(p.max_radius()) + skin_;
+    if (!(range_ < 0.5 * l.minCoeff())) {
+      throw run_error(detail::concat(
+          "minimum image is not unique: the neighbour range 2 r_max + skin = ", range_,
+          " m is not below half the shortest box length ", l.minCoeff(),
+          " m; use a larger box (more particles) or a smaller skin"));
+    }
+    auto& x = p.positions();
+    for (auto& xi : x) xi = box.wrap(xi);
+
+    // cells of side >= r_list
+    std::array<int, D> cells{};
+    bool use_cells = true;
+    for (int a = 0; a < D; ++a) {
+      cells[a] = std::max(1, int(std::floor(l[a] / range_)));
+      if (cells[a] < 3) use_cells = false;
+    }
+    const std::size_t n = x.size();
+    if (use_cells) {
+      bin(x, l, cells);
+      if (options_.sort_particles) {
+        std::vector<std::uint32_t> order(n);
+        std::iota(order.begin(), order.end(), 0u);
+        std::stable_sort(order.begin(), order.end(),
+                         [&](std::uint32_t a, std::uint32_t b) { return cell_of_[a] < cell_of_[b]; });
+        p.permute(order);
+        bin(x, l, cells);
+      }
+    }
+
+    offsets_.assign(n + 1, 0);
+    neighbors_.clear();
+    shifts_.clear();
+    const double range2 = range_ * range_;
+    auto consider = [&](std::size_t i, std::size_t j) {
+      const image_shift<D> m = nearest_image<D>(x[i], x[j], l);
+      const vec<double, D> r = x[i] - x[j] - shift_vector<D>(m, l);
+      if (r.squaredNorm() < range2) {
+        neighbors_.push_back(std::uint32_t(j));
+        shifts_.push_back(m);
+      }
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+      if (use_cells) {
+        const auto ci = cell_coordinates(x[i], l, cells);
+        std::array<int, D> o;
+        o.fill(-1);
+        while (true) {
+          int flat = 0;
+          for (int a = D - 1; a >= 0; --a) {
+            const int c = (ci[a] + o[a] + cells[a]) % cells[a];
+            flat = flat * cells[a] + c;
+          }
+          for (std::uint32_t k = cell_start_[flat]; k < cell_start_[flat + 1]; ++k) {
+            const std::uint32_t j = cell_members_[k];
+            if (j > i) consider(i, j);
+          }
+          int a = 0;
+          while (a < D && ++o[a] > 1) o[a++] = -1;
+          if (a == D) break;
+        }
+      } else {
+        for (std::size_t j = i + 1; j < n; ++j) consider(i, j);
+      }
+      offsets_[i + 1] = std::uint32_t(neighbors_.size());
+    }
+
+    reference_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      if constexpr (Box::drive_type::remaps_positions) {
+        reference_[i] = x[i].cwiseQuotient(l);
+      } else {
+        reference_[i] = x[i];
+      }
+    }
+    build_lengths_ = l;
+    built_for_ = n;
+    ++builds_;
+  }
+
+  /// Calls fn(i, j, m) for every listed pair of part `part` of `parts` (balanced by pair count).
+  template <class Particles, class Box, class Fn>
+  void for_each_pair(int part, int parts, const Particles& p, const Box&, Fn&& fn) const {
+    const std::size_t n = p.size();
+    const std::uint32_t total = offsets_[n];
+    auto first_row = [&](int k) -> std::size_t {
+      if (k == 0) return 0;
+      if (k == parts) return n;
+      const std::uint32_t target = std::uint32_t(std::uint64_t(total) * k / parts);
+      return std::size_t(std::lower_bound(offsets_.begin(), offsets_.end() - 1, target) -
+                         offsets_.begin());
+    };
+    const std::size_t begin = first_row(part), end = first_row(part + 1);
+    for (std::size_t i = begin; i < end; ++i)
+      for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k)
+        fn(std::uint32_t(i), neighbors_[k], shifts_[k]);
+  }
+
+  /// Raw list (compressed rows): pairs of i are neighbors()[offsets()[i] .. offsets()[i+1]).
+  const std::vector<std::uint32_t>& offsets() const noexcept { return offsets_; }
+  const std::vector<std::uint32_t>& neighbors() const noexcept { return neighbors_; }
+
+ private:
+  static std::array<int, D> cell_coordinates(const vec<double, D>& x, const vec<double, D>& l,
+                                             const std::array<int, D>& cells) {
+    std::array<int, D> c;
+    for (int a = 0; a < D; ++a) c[a] = std::min(cells[a] - 1, int(x[a] / l[a] * cells[a]));
+    return c;
+  }
+
+  void bin(const std::vector<vec<double, D>>& x, const vec<double, D>& l,
+           const std::array<int, D>& cells) {
+    int total = 1;
+    for (int a = 0; a < D; ++a) total *= cells[a];
+    cell_start_.assign(std::size_t(total) + 1, 0);
+    cell_of_.resize(x.size());
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const auto c = cell_coordinates(x[i], l, cells);
+      int flat = 0;
+      for (int a = D - 1; a >= 0; --a) flat = flat * cells[a] + c[a];
+      cell_of_[i] = std::uint32_t(flat);
+      ++cell_start_[flat + 1];
+    }
+    std::partial_sum(cell_start_.begin(), cell_start_.end(), cell_start_.begin());
+    cell_members_.resize(x.size());
+    std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < x.size(); ++i) cell_members_[fill[cell_of_[i]]++] = std::uint32_t(i);
+  }
+
+  verlet_list_options options_{};
+  double skin_ = 0;
+  double range_ = 0;
+  std::size_t builds_ = 0;
+  std::size_t built_for_ = std::size_t(-1);
+  std::vector<std::uint32_t> offsets_{0};
+  std::vector<std::uint32_t> neighbors_;
+  std::vector<image_shift<D>> shifts_;
+  std::vector<vec<double, D>> reference_;  // positions at build (reduced under the affine drive)
+  vec<double, D> build_lengths_ = vec<double, D>::Ones();
+  std::vector<std::uint32_t> cell_start_, cell_members_, cell_of_;
+};
+
+}  // namespace granum::neighbor

@@ -1,0 +1,151 @@
+#pragma once
+// What is observed (SPEC §3), computed from a system and its particles without changing either.
+//
+// Conventions: compression positive. Strains are logarithmic, ε_αα = −ln(L_α/L_α0). On the
+// sheared pair of axes (x, y): pressure p = tr σ / D, deviatoric stress τ = (σ_yy − σ_xx)/2,
+// deviatoric strain γ = ε_yy − ε_xx; the first half-cycle (L_x grows) has γ > 0 and τ > 0.
+
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "granum/core/vector.hpp"
+
+namespace granum::observe {
+
+/// σ = (1/V) [Σ_c f_c ⊗ l_c + Σ_i m_i v'_i ⊗ v'_i] (Love–Weber; kinetic part optional).
+/// f_c is the total contact force on i from j, l_c = x_i − x_j by minimum image.
+template <class System, class Particles>
+mat<double, System::dimension> stress(const System& sys, const Particles& p, bool kinetic = true) {
+  constexpr int D = System::dimension;
+  mat<double, D> sigma = mat<double, D>::Zero();
+  sys.for_each_contact(p, [&](const auto& c) {
+    sigma += (c.force * c.normal) * c.branch.transpose();
+  });
+  if (kinetic) {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const vec<double, D> v = sys.peculiar_velocity(p, i);
+      sigma += double(p.masses()[i]) * v * v.transpose();
+    }
+  }
+  return sigma / sys.boundary().volume();
+}
+
+template <int D>
+double pressure(const mat<double, D>& sigma) {
+  return sigma.trace() / D;
+}
+/// τ = (σ_yy − σ_xx)/2.
+template <int D>
+double deviatoric_stress(const mat<double, D>& sigma) {
+  return 0.5 * (sigma(1, 1) - sigma(0, 0));
+}
+
+/// Logarithmic strains ε_αα = −ln(L_α/L_α0), compression positive.
+template <class Box>
+vec<double, Box::dimension> strain(const Box& box) {
+  vec<double, Box::dimension> e;
+  for (int a = 0; a < Box::dimension; ++a)
+    e[a] = -std::log(box.lengths()[a] / box.initial_lengths()[a]);
+  return e;
+}
+/// γ = ε_yy − ε_xx.
+template <class Box>
+double deviatoric_strain(const Box& box) {
+  const auto e = strain(box);
+  return e[1] - e[0];
+}
+/// dγ/dt over the last step.
+template <class Box>
+double deviatoric_strain_rate(const Box& box) {
+  return box.strain_rate()[0] - box.strain_rate()[1];
+}
+
+template <int D>
+struct fabric_measure {
+  mat<double, D> tensor = mat<double, D>::Zero();  ///< F = (1/N) Σ_i Σ_{c∈i} n_c ⊗ n_c
+  double anisotropy = 0;                  ///< (F_yy − F_xx)/tr F
+  std::size_t contacts = 0;               ///< N_c
+  double coordination = 0;                ///< 2 N_c/N
+  std::size_t rattlers = 0;               ///< particles with fewer than D+1 contacts, iteratively
+  double coordination_without_rattlers = 0;  ///< 2 N_c'/(N − N_r) over the remaining contacts
+};
+
+/// Fabric, coordination and rattlers.
+template <class System, class Particles>
+fabric_measure<System::dimension> fabric(const System& sys, const Particles& p) {
+  constexpr int D = System::dimension;
+  fabric_measure<D> out;
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+  sys.for_each_contact(p, [&](const auto& c) {
+    out.tensor += 2.0 * c.normal * c.normal.transpose();
+    pairs.emplace_back(c.i, c.j);
+  });
+  const std::size_t n = p.size();
+  out.contacts = pairs.size();
+  out.tensor /= double(n);
+  out.coordination = 2.0 * double(out.contacts) / double(n);
+  const double trace = out.tensor.trace();
+  out.anisotropy = trace > 0 ? (out.tensor(1, 1) - out.tensor(0, 0)) / trace : 0.0;
+
+  // rattlers: remove particles with fewer than D + 1 contacts until none is left
+  std::vector<int> z(n, 0);
+  for (auto [i, j] : pairs) ++z[i], ++z[j];
+  std::vector<bool> rattler(n, false);
+  bool changed = true;
+  while (changed) {
+    changed = false;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!rattler[i] && z[i] < D + 1) {
+        rattler[i] = true;
+        changed = true;
+      }
+    }
+    if (changed) {
+      std::fill(z.begin(), z.end(), 0);
+      for (auto [i, j] : pairs)
+        if (!rattler[i] && !rattler[j]) ++z[i], ++z[j];
+    }
+  }
+  std::size_t kept_contacts = 0;
+  for (auto [i, j] : pairs)
+    if (!rattler[i] && !rattler[j]) ++kept_contacts;
+  for (bool r : rattler) out.rattlers += r;
+  const std::size_t kept = n - out.rattlers;
+  out.coordination_without_rattlers = kept > 0 ? 2.0 * double(kept_contacts) / double(kept) : 0.0;
+  return out;
+}
+
+struct energy_measure {
+  double kinetic = 0;    ///< E_kin of the peculiar velocities
+  double potential = 0;  ///< E_pot = Σ_c φ(δ_c)
+  double ratio = 0;      ///< E_kin/E_pot (0 when E_pot = 0)
+  double dissipated_dashpot = 0;
+  double dissipated_background = 0;
+  double work = 0;     ///< work done by the box on the particles
+  double balance = 0;  ///< E_kin + E_pot + dissipated − work (constant in an exact run)
+};
+
+template <class System, class Particles>
+energy_measure energies(const System& sys, const Particles& p) {
+  energy_measure e;
+  e.kinetic = sys.kinetic_energy(p);
+  e.potential = sys.potential_energy(p);
+  e.ratio = e.potential > 0 ? e.kinetic / e.potential : 0.0;
+  const auto& ledger = sys.ledger();
+  e.dissipated_dashpot = ledger.dissipated_dashpot;
+  e.dissipated_background = ledger.dissipated_background;
+  e.work = ledger.work;
+  e.balance = sys.stored_kinetic_energy(p) + e.potential + e.dissipated_dashpot +
+              e.dissipated_background - e.work;
+  return e;
+}
+
+/// I = |dγ/dt| d̄ / sqrt(p/ρ) (SPEC §2): d̄ the mean diameter, ρ the particle density.
+inline double inertial_number(double strain_rate, double mean_diameter, double pressure,
+                              double density) {
+  if (!(pressure > 0)) return std::numeric_limits<double>::infinity();
+  return std::abs(strain_rate) * mean_diameter / std::sqrt(pressure / density);
+}
+
+}  // namespace granum::observe

@@ -1,0 +1,32 @@
+find_package(doctest REQUIRED)
+
+# One executable for the core: each file is its own translation unit, compiled in parallel.
+add_executable(granum_tests
+  main.cpp
+  test_concepts.cpp
+  test_contact.cpp
+  test_collision.cpp
+  test_neighbor.cpp
+  test_derivatives.cpp
+  test_conservation.cpp
+  test_errors.cpp
+)
+target_link_libraries(granum_tests PRIVATE granum::granum doctest::doctest granum_warnings)
+add_test(NAME granum_tests COMMAND granum_tests)
+
+# The package as a consumer sees it: install into a scratch prefix, then build a small program
+# with find_package(granum).
+add_test(NAME consumer_install
+  COMMAND ${CMAKE_COMMAND} --install ${CMAKE_BINARY_DIR} --prefix ${CMAKE_BINARY_DIR}/consumer-prefix)
+add_test(NAME consumer_build
+  COMMAND ${CMAKE_CTEST_COMMAND}
+    --build-and-test ${CMAKE_CURRENT_SOURCE_DIR}/consumer ${CMAKE_BINARY_DIR}/consumer-build
+    --build-generator ${CMAKE_GENERATOR}
+    --build-options -DCMAKE_PREFIX_PATH=${CMAKE_BINARY_DIR}/consumer-prefix -DCMAKE_BUILD_TYPE=Release
+    --test-command consumer)
+set_tests_properties(consumer_install PROPERTIES FIXTURES_SETUP granum_installed)
+set_tests_properties(consumer_build PROPERTIES FIXTURES_REQUIRED granum_installed)
+
+if(GRANUM_WITH_ODEINT AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/model/CMakeLists.txt)
+  add_subdirectory(model)
+endif()

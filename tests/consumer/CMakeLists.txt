@@ -1,0 +1,7 @@
+cmake_minimum_required(VERSION 3.23)
+project(granum_consumer LANGUAGES CXX)
+find_package(granum 0.1 REQUIRED)
+add_executable(consumer consumer.cpp)
+target_link_libraries(consumer PRIVATE granum::granum)
+enable_testing()
+add_test(NAME consumer COMMAND consumer)
