@@ -3,3 +3,13 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/examples)
 if(GRANUM_WITH_ODEINT AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/model/CMakeLists.txt)
   add_subdirectory(model)
 endif()
+
+# Further targets, one fragment per component (minimisers, model, ...).
+file(GLOB granum_fragments CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+foreach(fragment IN LISTS granum_fragments)
+  include(${fragment})
+endforeach()
+
+add_executable(cyclic_pure_shear cyclic_pure_shear.cpp)
+target_link_libraries(cyclic_pure_shear PRIVATE granum::granum granum_warnings)
+target_compile_definitions(cyclic_pure_shear PRIVATE GRANUM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -30,3 +30,9 @@ set_tests_properties(consumer_build PROPERTIES FIXTURES_REQUIRED granum_installe
 if(GRANUM_WITH_ODEINT AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/model/CMakeLists.txt)
   add_subdirectory(model)
 endif()
+
+# Further targets, one fragment per component (minimisers, model, ...).
+file(GLOB granum_fragments CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+foreach(fragment IN LISTS granum_fragments)
+  include(${fragment})
+endforeach()

@@ -331,7 +331,8 @@ class system {
     energy_flows flows;
     int threads = 1;
 #ifdef _OPENMP
-    threads = std::max(1, std::min<int>(options_.threads, int(n / 256) + 1));
+    // a thread needs a few thousand particles to pay for its fork, join and force reduction
+    threads = std::max(1, std::min<int>(options_.threads, int(n / min_particles_per_thread)));
 #endif
     if (threads == 1) {
       std::fill(force.begin(), force.end(), vector_type::Zero());
@@ -393,6 +394,7 @@ class system {
   std::size_t prepared_for_ = 0;
   energy_flows flows_{}, previous_flows_{};
   energy_ledger ledger_{};
+  static constexpr std::size_t min_particles_per_thread = 4000;
   std::vector<std::vector<vector_type>> thread_forces_;
   std::vector<energy_flows> thread_flows_;
 };

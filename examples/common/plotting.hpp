@@ -1,0 +1,35 @@
+#pragma once
+// Runs a plotting script of the repository with a Python interpreter that has matplotlib:
+// $GRANUM_PYTHON, then Debian's /usr/bin/python3, then python3 on PATH.
+
+#include <cstdlib>
+#include <string>
+
+namespace examples {
+
+inline std::string python_with_matplotlib() {
+  std::string candidates[3];
+  if (const char* env = std::getenv("GRANUM_PYTHON")) candidates[0] = env;
+  candidates[1] = "/usr/bin/python3";
+  candidates[2] = "python3";
+  for (const auto& c : candidates) {
+    if (c.empty()) continue;
+    const std::string probe = "'" + c + "' -c 'import matplotlib, numpy' >/dev/null 2>&1";
+    if (std::system(probe.c_str()) == 0) return c;
+  }
+  return {};
+}
+
+/// Runs `script args`; returns an empty string on success or the reason it did not plot.
+inline std::string run_plot_script(const std::string& script, const std::string& args) {
+  const std::string python = python_with_matplotlib();
+  if (python.empty()) {
+    return "no Python interpreter with matplotlib and numpy found (tried $GRANUM_PYTHON, "
+           "/usr/bin/python3, python3); install python3-matplotlib or set GRANUM_PYTHON";
+  }
+  const std::string command = "'" + python + "' '" + script + "' " + args;
+  if (std::system(command.c_str()) != 0) return "the plotting script failed: " + command;
+  return {};
+}
+
+}  // namespace examples

@@ -1,0 +1,467 @@
+// cyclic_pure_shear: the seed study end to end (SPEC §1–3).
+//
+// Prepares a relaxed random packing of soft disks (or spheres) in a periodic box, cycles it in
+// isochoric pure shear and records stress, fabric, coordination and energies: trace.csv (samples),
+// cycles.csv (the state at the start of each cycle), the packings before and after, summary.json,
+// and the plots of the seed's figures 2 and 3.
+//
+//   cyclic_pure_shear --particles 1000 --cycles 200 --output run
+//
+// Run with --help for every flag.
+
+#include <granum/granum.hpp>
+#include <granum/io/json.hpp>
+#include <granum/io/packing_csv.hpp>
+#include <granum/io/vtk.hpp>
+#include <granum/prepare/random_packing.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <numbers>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common/cli.hpp"
+#include "common/plotting.hpp"
+
+namespace {
+
+using namespace granum;
+namespace fs = std::filesystem;
+
+const char* usage = R"(usage: cyclic_pure_shear [flags]
+
+Prepares a packing, cycles it in isochoric pure shear and writes trace.csv, cycles.csv,
+packing_initial.csv, packing_final.csv, summary.json, cycle_loops.png, pressure_per_cycle.png.
+
+  --particles N             number of particles (1000)
+  --phi F                   packing fraction (0.85 in 2D, 0.68 in 3D)
+  --dimension 2|3           (2)
+  --cycles C                number of cycles (200; 1 for --profile ramp)
+  --amplitude g             wall-law amplitude g (0.001); one-sided peak γ = 2 ln(1 + 2g)
+  --profile one-sided|symmetric|ramp   (one-sided)
+  --steps-per-cycle S       steps per cycle (a multiple of --samples-per-cycle); or
+  --inertial-number I       choose S so that the peak inertial number at the start is I (1e-3)
+  --dt T                    time step [s] (t_c/50 of the lightest pair)
+  --seed K                  random seed of the preparation (1)
+  --input FILE              start from a packing file instead of preparing one
+  --output DIR              output directory (run)
+  --threads T               force-loop threads (all cores)
+  --precision float|double  scalar of forces and velocities (double); positions are always double
+  --size-distribution uniform|bidisperse|lognormal   (uniform)
+  --rmin R --rmax R         radius range [m] (3.7e-3, 7.4e-3)
+  --density RHO             particle density [kg/m^2 in 2D, kg/m^3 in 3D] (20)
+  --stiffness K             normal stiffness [N/m] (1e4 in 2D; 3D: from t_c, restitution)
+  --normal-damping G        normal dashpot [N s/m] (0.2938 in 2D; 3D: from t_c, restitution)
+  --background-damping G    background friction on the peculiar velocity [N s/m] (0.0294)
+  --relaxation-threshold X  preparation stops relaxing when E_kin/E_pot < X (1e-8)
+  --samples-per-cycle K     trace rows per cycle (80)
+  --vtk-every K             write a VTK snapshot every K samples (0: none)
+  --no-plots                do not call the plotting script
+  --quiet                   no progress line
+  --help                    this text
+)";
+
+struct config {
+  int dimension = 2;
+  std::size_t particles = 1000;
+  double phi = 0.85;
+  std::size_t cycles = 200;
+  double amplitude = 1e-3;
+  std::string profile = "one-sided";
+  std::size_t steps_per_cycle = 0;  // 0: from the inertial number
+  double inertial_number = 1e-3;
+  double dt = 0;
+  std::uint64_t seed = 1;
+  std::string input;
+  std::string output = "run";
+  int threads = 1;
+  bool float_precision = false;
+  prepare::size_distribution sizes = prepare::size_distribution::uniform;
+  double rmin = 3.7e-3, rmax = 7.4e-3, density = 20;
+  double stiffness = 0, normal_damping = -1, background_damping = 0.0294;
+  double relaxation_threshold = 1e-8;
+  std::size_t samples_per_cycle = 80;
+  std::size_t vtk_every = 0;
+  bool plots = true;
+  bool quiet = false;
+};
+
+config parse(int argc, char** argv) {
+  const examples::flags f(
+      argc, argv,
+      {"particles", "phi", "dimension", "cycles", "amplitude", "profile", "steps-per-cycle",
+       "inertial-number", "dt", "seed", "input", "output", "threads", "precision",
+       "size-distribution", "rmin", "rmax", "density", "stiffness", "normal-damping",
+       "background-damping", "relaxation-threshold", "samples-per-cycle", "vtk-every"},
+      {"quiet", "help", "no-plots"});
+  if (f.has("help")) {
+    std::cout << usage;
+    std::exit(0);
+  }
+  config c;
+  c.dimension = int(f.integer("dimension", 2));
+  if (c.dimension != 2 && c.dimension != 3) throw examples::usage_error("--dimension must be 2 or 3");
+  auto positive_integer = [&](const std::string& name, long long fallback) {
+    const long long v = f.integer(name, fallback);
+    if (v < 1) throw examples::usage_error("--" + name + " must be at least 1, got " + std::to_string(v));
+    return std::size_t(v);
+  };
+  c.particles = positive_integer("particles", 1000);
+  c.phi = f.number("phi", c.dimension == 2 ? 0.85 : 0.68);
+  c.profile = f.choice("profile", "one-sided", {"one-sided", "symmetric", "ramp"});
+  c.cycles = positive_integer("cycles", c.profile == "ramp" ? 1 : 200);
+  if (c.profile == "ramp" && c.cycles != 1) throw examples::usage_error("--profile ramp runs once: --cycles must be 1");
+  c.amplitude = f.number("amplitude", 1e-3);
+  if (!(c.amplitude > 0 && c.amplitude < 0.5)) throw examples::usage_error("--amplitude must be in (0, 0.5)");
+  if (f.has("steps-per-cycle") && f.has("inertial-number")) {
+    throw examples::usage_error("give --steps-per-cycle or --inertial-number, not both");
+  }
+  c.samples_per_cycle = positive_integer("samples-per-cycle", 80);
+  if (f.has("steps-per-cycle")) {
+    c.steps_per_cycle = positive_integer("steps-per-cycle", 1);
+    if (c.steps_per_cycle % c.samples_per_cycle != 0) {
+      throw examples::usage_error("--steps-per-cycle " + std::to_string(c.steps_per_cycle) +
+                                  " is not a multiple of --samples-per-cycle " +
+                                  std::to_string(c.samples_per_cycle));
+    }
+  }
+  c.inertial_number = f.number("inertial-number", 1e-3);
+  if (!(c.inertial_number > 0)) throw examples::usage_error("--inertial-number must be positive");
+  c.dt = f.number("dt", 0);
+  if (f.has("dt") && !(c.dt > 0)) throw examples::usage_error("--dt must be positive");
+  const long long seed = f.integer("seed", 1);
+  if (seed < 0) throw examples::usage_error("--seed must be non-negative");
+  c.seed = std::uint64_t(seed);
+  c.input = f.text("input", "");
+  c.output = f.text("output", "run");
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  c.threads = int(positive_integer("threads", cores));
+  c.float_precision = f.choice("precision", "double", {"float", "double"}) == "float";
+  const std::string sizes = f.choice("size-distribution", "uniform", {"uniform", "bidisperse", "lognormal"});
+  c.sizes = sizes == "uniform"      ? prepare::size_distribution::uniform
+            : sizes == "bidisperse" ? prepare::size_distribution::bidisperse
+                                    : prepare::size_distribution::lognormal;
+  c.rmin = f.number("rmin", 3.7e-3);
+  c.rmax = f.number("rmax", 7.4e-3);
+  c.density = f.number("density", 20);
+  c.stiffness = f.number("stiffness", 0);
+  if (f.has("stiffness") && !(c.stiffness > 0)) throw examples::usage_error("--stiffness must be positive");
+  c.normal_damping = f.number("normal-damping", -1);
+  if (f.has("normal-damping") && c.normal_damping < 0) throw examples::usage_error("--normal-damping must be non-negative");
+  c.background_damping = f.number("background-damping", 0.0294);
+  if (c.background_damping < 0) throw examples::usage_error("--background-damping must be non-negative");
+  c.relaxation_threshold = f.number("relaxation-threshold", 1e-8);
+  if (!(c.relaxation_threshold > 0)) throw examples::usage_error("--relaxation-threshold must be positive");
+  const long long vtk = f.integer("vtk-every", 0);
+  if (vtk < 0) throw examples::usage_error("--vtk-every must be non-negative");
+  c.vtk_every = std::size_t(vtk);
+  c.quiet = f.has("quiet");
+  c.plots = !f.has("no-plots");
+  return c;
+}
+
+/// Normal stiffness and damping: Table 1 in 2D; in 3D, from the 2D small-pair contact time
+/// (6.53e-4 s) and restitution (0.8) for the lightest pair of spheres (SPEC §1, 3D caution).
+std::pair<double, double> material(const config& c) {
+  double k = 1e4, gamma = 0.2938;
+  if (c.dimension == 3) {
+    const double m = c.density * ball_volume<3>(c.rmin);
+    const auto derived = contact::parameters_from_collision(6.53e-4, 0.8, contact::reduced_mass(m, m));
+    k = derived.stiffness;
+    gamma = derived.damping;
+  }
+  if (c.stiffness > 0) k = c.stiffness;
+  if (c.normal_damping >= 0) gamma = c.normal_damping;
+  return {k, gamma};
+}
+
+/// The pure-shear stretch λ(t) of each profile and its peak dγ/dt per unit 1/T.
+struct shear_profile {
+  std::string name;
+  double amplitude;
+  double cycle_time;
+  double stretch(double t) const {
+    if (name == "one-sided") return boundary::one_sided_cosine{amplitude, 0.5 * cycle_time}.stretch(t);
+    if (name == "symmetric") return boundary::symmetric_sine{amplitude, cycle_time}.stretch(t);
+    return boundary::linear_ramp{amplitude, cycle_time}.stretch(t);
+  }
+  /// T · max |dγ/dt| with γ = 2 ln λ.
+  static double peak_rate_factor(const std::string& name, double g) {
+    if (name == "one-sided") return 4.0 * std::numbers::pi * g;  // 2 λ'/λ, λ' = g π/T_half sin
+    if (name == "symmetric") return 4.0 * std::numbers::pi * g;
+    return 2.0 * g;
+  }
+};
+
+/// "eps_xx,eps_yy[,eps_zz]" (doubled axis) or, with single = "-", "Lx,Ly[,Lz]".
+template <int D>
+std::string axis_columns(const std::string& prefix, const std::string& single = "") {
+  const std::string axes[] = {"x", "y", "z"};
+  std::string s;
+  for (int a = 0; a < D; ++a) s += (a ? "," : "") + prefix + axes[a] + (single.empty() ? axes[a] : "");
+  return s;
+}
+
+template <Scalar S, int D>
+int run(const config& c) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const auto [k, gamma_n] = material(c);
+  const contact::linear_spring_dashpot<S> law{S(k), S(gamma_n)};
+  std::vector<std::string> warnings;
+  io::json summary;
+
+  // 1. the packing
+  particles<S, D> p;
+  vec<double, D> lengths;
+  double dt = c.dt;
+  if (!c.input.empty()) {
+    auto file = io::read_packing<S, D>(c.input, c.density);
+    p = std::move(file.particles);
+    lengths = file.box_lengths;
+    summary["packing"]["source"] = c.input;
+  } else {
+    prepare::packing_options o;
+    o.particles = c.particles;
+    o.packing_fraction = c.phi;
+    o.min_radius = c.rmin;
+    o.max_radius = c.rmax;
+    o.sizes = c.sizes;
+    o.density = c.density;
+    o.background_damping = c.background_damping;
+    o.time_step = c.dt;
+    o.relaxation_threshold = c.relaxation_threshold;
+    o.seed = c.seed;
+    o.threads = c.threads;
+    if (!c.quiet) std::cerr << "preparing " << c.particles << " particles at φ = " << c.phi << " ...\n";
+    auto packed = prepare::random_packing<S, D>(o, law);
+    p = std::move(packed.particles);
+    lengths = packed.box_lengths;
+    summary["packing"]["source"] = "prepared";
+    summary["packing"]["compression_steps"] = packed.compression_steps;
+    summary["packing"]["relaxation_steps"] = packed.relaxation_steps;
+    summary["packing"]["ekin_over_epot"] = packed.ekin_over_epot;
+    summary["packing"]["mean_overlap_over_mean_radius"] = packed.mean_overlap;
+    for (auto& w : packed.warnings) warnings.push_back("preparation: " + w);
+  }
+  if (dt <= 0) {
+    const double m = c.density * ball_volume<D>(double(p.min_radius()));
+    dt = contact::recommended_time_step(k, gamma_n, contact::reduced_mass(m, m));
+  }
+  const double phi = p.solid_volume() / lengths.prod();
+  fs::create_directories(c.output);
+  summary["packing"]["packing_fraction"] = phi;
+  summary["packing"]["particles"] = p.size();
+
+  // 2. the protocol: steps per cycle given, or from the inertial number at the start
+  using protocol = boundary::custom_protocol<D, std::function<vec<double, D>(double)>>;
+  double mean_diameter = 2.0 * p.mean_radius();
+  double p0 = 0;
+  {
+    granum::system probe(law, boundary::periodic_box<D>(lengths), neighbor::verlet_list<D>{});
+    auto copy = p;
+    probe.prepare(copy);
+    p0 = observe::pressure<D>(observe::stress(probe, copy));
+  }
+  std::size_t steps_per_cycle = c.steps_per_cycle;
+  if (steps_per_cycle == 0) {
+    if (!(p0 > 0)) {
+      throw invalid_input("the packing has no pressure, so --inertial-number cannot set the shear "
+                          "rate; give --steps-per-cycle");
+    }
+    const double cycle_time = shear_profile::peak_rate_factor(c.profile, c.amplitude) *
+                              mean_diameter / (c.inertial_number * std::sqrt(p0 / c.density));
+    const std::size_t k_samples = c.samples_per_cycle;
+    steps_per_cycle = std::max<std::size_t>(
+        k_samples, std::size_t(std::ceil(cycle_time / dt / double(k_samples))) * k_samples);
+  }
+  const double cycle_time = double(steps_per_cycle) * dt;
+  const shear_profile shape{c.profile, c.amplitude, cycle_time};
+  const vec<double, D> initial = lengths;
+  protocol shear{[shape, initial](double t) {
+    const double lambda = shape.stretch(t);
+    vec<double, D> l = initial;
+    l[0] *= lambda;
+    l[1] /= lambda;  // 3D: plane strain, L_z fixed
+    return l;
+  }};
+
+  system_options so;
+  so.threads = c.threads;
+  granum::system sys(law, boundary::periodic_box<D, protocol>(shear), neighbor::verlet_list<D>{},
+                     damping::background_friction<S>(S(c.background_damping)), so);
+  io::write_packing(c.output + "/packing_initial.csv", p, sys.boundary());
+
+  // 3. observers: trace rows, cycle rows, VTK snapshots, progress
+  const std::size_t every = steps_per_cycle / c.samples_per_cycle;
+  const std::size_t total_steps = steps_per_cycle * c.cycles;
+  std::ofstream trace(c.output + "/trace.csv"), cycles(c.output + "/cycles.csv");
+  if (!trace || !cycles) throw run_error("cannot write into " + c.output);
+  trace << "step,time,cycle,gamma," << axis_columns<D>("eps_") << "," << axis_columns<D>("L", "-")
+        << "," << axis_columns<D>("sigma_") << ",sigma_xy,p,tau,tau_over_p," << axis_columns<D>("fabric_")
+        << ",fabric_xy,coordination,ekin,epot,ekin_over_epot,inertial_number\n";
+  cycles << "cycle,step,p,tau,tau_over_p,fabric_anisotropy,coordination,ekin_over_epot\n";
+  auto exact = [](double v) { return io::detail::exact(v); };
+  double max_inertial = 0;
+  std::size_t inertial_exceeded_at = 0;
+  bool inertial_exceeded = false;
+  double balance0 = 0, balance_scale = 0, balance_error = 0;
+  std::vector<std::pair<std::string, double>> snapshots;
+  std::size_t samples = 0;
+  auto wall_last = std::chrono::steady_clock::now();
+  const auto run_start = wall_last;
+
+  auto sample = [&](const auto& s, const auto& q, const step_info& info) {
+    const std::size_t step = info.step;
+    const auto sigma = observe::stress(s, q);
+    const auto fab = observe::fabric(s, q);
+    const auto e = observe::energies(s, q);
+    const double pressure = observe::pressure<D>(sigma);
+    const double tau = observe::deviatoric_stress<D>(sigma);
+    const auto eps = observe::strain(s.boundary());
+    const double gamma = eps[1] - eps[0];
+    const double rate = step == 0 ? 0.0 : observe::deviatoric_strain_rate(s.boundary());
+    const double inertial = step == 0 ? 0.0 : observe::inertial_number(rate, mean_diameter, pressure, c.density);
+    if (step > 0 && inertial > max_inertial) max_inertial = inertial;
+    if (step > 0 && inertial > c.inertial_number && !inertial_exceeded) {
+      inertial_exceeded = true;
+      inertial_exceeded_at = step;
+    }
+    if (step == 0) balance0 = e.balance;
+    balance_scale = std::max({balance_scale, e.kinetic + e.potential,
+                              e.dissipated_dashpot + e.dissipated_background, std::abs(e.work)});
+    balance_error = std::max(balance_error, std::abs(e.balance - balance0));
+    trace << step << ',' << exact(info.time) << ',' << step / steps_per_cycle << ',' << exact(gamma);
+    for (int a = 0; a < D; ++a) trace << ',' << exact(eps[a]);
+    for (int a = 0; a < D; ++a) trace << ',' << exact(s.boundary().lengths()[a]);
+    for (int a = 0; a < D; ++a) trace << ',' << exact(sigma(a, a));
+    trace << ',' << exact(sigma(0, 1)) << ',' << exact(pressure) << ',' << exact(tau) << ','
+          << exact(pressure > 0 ? tau / pressure : 0.0);
+    for (int a = 0; a < D; ++a) trace << ',' << exact(fab.tensor(a, a));
+    trace << ',' << exact(fab.tensor(0, 1)) << ',' << exact(fab.coordination) << ','
+          << exact(e.kinetic) << ',' << exact(e.potential) << ',' << exact(e.ratio) << ','
+          << exact(inertial) << '\n';
+    if (step % steps_per_cycle == 0) {
+      cycles << step / steps_per_cycle << ',' << step << ',' << exact(pressure) << ',' << exact(tau)
+             << ',' << exact(pressure > 0 ? tau / pressure : 0.0) << ',' << exact(fab.anisotropy)
+             << ',' << exact(fab.coordination) << ',' << exact(e.ratio) << '\n';
+    }
+    if (c.vtk_every > 0 && samples % c.vtk_every == 0) {
+      char name[64];
+      std::snprintf(name, sizeof name, "snapshot_%06zu.vtu", snapshots.size());
+      io::write_vtu(c.output + "/" + name, q, s.boundary());
+      snapshots.emplace_back(name, info.time);
+      io::write_pvd(c.output + "/snapshots.pvd", snapshots);
+    }
+    ++samples;
+    const auto now = std::chrono::steady_clock::now();
+    if (!c.quiet && (std::chrono::duration<double>(now - wall_last).count() > 1.0 || step == total_steps)) {
+      wall_last = now;
+      const double elapsed = std::chrono::duration<double>(now - run_start).count();
+      const double speed = double(step) / std::max(elapsed, 1e-9);
+      std::fprintf(stderr, "\r%5.1f%%  cycle %zu/%zu  %.0f steps/s  ETA %.0f s   ",
+                   100.0 * double(step) / double(total_steps), step / steps_per_cycle, c.cycles, speed,
+                   double(total_steps - step) / std::max(speed, 1e-9));
+      if (step == total_steps) std::fprintf(stderr, "\n");
+    }
+  };
+
+  const auto result = integrate_steps(velocity_verlet{}, sys, p, dt, total_steps, granum::every(every, sample));
+  trace.close();
+  cycles.close();
+  for (auto& w : result.warnings) warnings.push_back(w);
+  if (inertial_exceeded) {
+    warnings.push_back(granum::detail::concat("the inertial number exceeded the target ", c.inertial_number,
+                                              " from step ", inertial_exceeded_at, " on (maximum ",
+                                              max_inertial, ")"));
+  }
+  io::write_packing(c.output + "/packing_final.csv", p, sys.boundary());
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  const double shear_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+
+  // 4. summary
+  auto& params = summary["parameters"];
+  params["dimension"] = D;
+  params["precision"] = std::string(sizeof(S) == 4 ? "float" : "double");
+  params["particles"] = p.size();
+  params["packing_fraction_target"] = c.phi;
+  params["cycles"] = c.cycles;
+  params["amplitude"] = c.amplitude;
+  params["profile"] = c.profile;
+  params["peak_gamma"] = c.profile == "one-sided" ? 2 * std::log1p(2 * c.amplitude) : 2 * std::log1p(c.amplitude);
+  params["steps_per_cycle"] = steps_per_cycle;
+  params["inertial_number_target"] = c.inertial_number;
+  params["time_step"] = dt;
+  params["seed"] = c.seed;
+  params["threads"] = c.threads;
+  params["size_distribution"] = std::string(c.sizes == prepare::size_distribution::uniform ? "uniform"
+                                            : c.sizes == prepare::size_distribution::bidisperse ? "bidisperse"
+                                                                                               : "lognormal");
+  params["min_radius"] = c.rmin;
+  params["max_radius"] = c.rmax;
+  params["density"] = c.density;
+  params["normal_stiffness"] = k;
+  params["normal_damping"] = gamma_n;
+  params["background_damping"] = c.background_damping;
+  params["dashpot_velocity"] = "full";
+  params["background_friction_frame"] = "affine";
+  params["samples_per_cycle"] = c.samples_per_cycle;
+  params["relaxation_threshold"] = c.relaxation_threshold;
+  params["input"] = c.input;
+  summary["status"] = std::string(to_string(result.status));
+  summary["message"] = result.message;
+  summary["steps"] = result.steps;
+  summary["simulated_time"] = result.time;
+  summary["wall_time_seconds"] = wall;
+  summary["shear_wall_time_seconds"] = shear_wall;
+  summary["particle_steps_per_second"] = double(result.steps) * double(p.size()) / shear_wall;
+  summary["initial_pressure"] = p0;
+  summary["max_inertial_number"] = max_inertial;
+  summary["energy_balance_error"] = balance_scale > 0 ? balance_error / balance_scale : 0.0;
+  summary["energy_balance_error_joule"] = balance_error;
+  summary["neighbor_list_builds"] = sys.search().rebuild_count();
+  summary["warnings"] = warnings;
+  summary.save(c.output + "/summary.json");
+
+  for (const auto& w : warnings) std::cerr << "warning: " << w << '\n';
+  if (!result.ok()) {
+    std::cerr << "cyclic_pure_shear: " << result.message << " (the samples so far are in "
+              << c.output << "/trace.csv)\n";
+    return 2;
+  }
+  if (!c.quiet) {
+    std::cerr << "done: " << result.steps << " steps of " << p.size() << " particles in " << shear_wall
+              << " s (" << double(result.steps) * double(p.size()) / shear_wall / 1e6
+              << " M particle-steps/s); outputs in " << c.output << "\n";
+  }
+  if (c.plots) {
+    const std::string script = std::string(GRANUM_SOURCE_DIR) + "/scripts/plot_cyclic_pure_shear.py";
+    const std::string problem = examples::run_plot_script(script, "'" + c.output + "'");
+    if (!problem.empty()) std::cerr << "plots not made: " << problem << '\n';
+    else if (!c.quiet) std::cerr << "plots: " << c.output << "/cycle_loops.png, " << c.output << "/pressure_per_cycle.png\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const config c = parse(argc, argv);
+    if (c.dimension == 2) return c.float_precision ? run<float, 2>(c) : run<double, 2>(c);
+    return c.float_precision ? run<float, 3>(c) : run<double, 3>(c);
+  } catch (const examples::usage_error& e) {
+    std::cerr << "cyclic_pure_shear: " << e.what() << "\n";
+    return 64;
+  } catch (const std::exception& e) {
+    std::cerr << "cyclic_pure_shear: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,313 @@
+#pragma once
+// Preparation of a dense packing (SPEC §1): random sequential insertion of N polydisperse disks
+// (spheres) without overlap in a large periodic box, small random velocities, slow isotropic
+// affine compression to the target packing fraction, then relaxation at fixed box until
+// E_kin/E_pot falls below a threshold. Deterministic for a given seed (and thread count).
+//
+// The compression runs in two legs: fast through the dilute gas up to a fraction well below
+// jamming (no contacts to disturb), then slow, at a strain rate ε̇ that keeps the inertial number
+// I = ε̇ d̄ / sqrt(p_ref/ρ) at the requested value for the reference pressure p_ref = k/10 (2D)
+// or k/(10 d̄) (3D), the order of magnitude of a packing a few per cent above jamming.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "granum/boundary/periodic_box.hpp"
+#include "granum/boundary/protocols.hpp"
+#include "granum/core/error.hpp"
+#include "granum/core/particles.hpp"
+#include "granum/damping/background_friction.hpp"
+#include "granum/integrate/integrate.hpp"
+#include "granum/integrate/velocity_verlet.hpp"
+#include "granum/neighbor/verlet_list.hpp"
+#include "granum/observe/measures.hpp"
+#include "granum/system.hpp"
+
+namespace granum::prepare {
+
+enum class size_distribution {
+  uniform,     ///< radii uniform in [r_min, r_max]
+  bidisperse,  ///< half r_min, half r_max
+  lognormal,   ///< log-normal of median sqrt(r_min r_max), log-sd ln(r_max/r_min)/4, cut to the range
+};
+
+struct packing_options {
+  std::size_t particles = 1000;
+  double packing_fraction = 0.85;
+  double min_radius = 3.7e-3;  ///< [m]
+  double max_radius = 7.4e-3;  ///< [m]
+  size_distribution sizes = size_distribution::uniform;
+  double density = 20.0;  ///< ρ [kg/m²] in 2D, [kg/m³] in 3D
+  double background_damping = 0.0294;  ///< γ_b during preparation [N s/m]
+  double time_step = 0;                ///< [s]; 0: t_c/50 of the lightest pair
+  double insertion_fraction = 0.3;     ///< packing fraction of the insertion box
+  double compression_inertial_number = 1e-3;
+  double relaxation_threshold = 1e-8;  ///< stop relaxing when E_kin/E_pot is below this
+  std::size_t max_relaxation_steps = 5'000'000;
+  double initial_speed = 1e-3;  ///< random velocities, in units of r_min/t_c
+  std::uint64_t seed = 1;
+  int threads = 1;
+};
+
+template <Scalar S, int D>
+struct packing {
+  granum::particles<S, D> particles;
+  vec<double, D> box_lengths;
+  double packing_fraction = 0;
+  double mean_overlap = 0;  ///< mean δ over the contacts, in units of the mean radius
+  double ekin_over_epot = 0;
+  double pressure = 0;
+  std::size_t compression_steps = 0;
+  std::size_t relaxation_steps = 0;
+  double time_step = 0;
+  std::vector<std::string> warnings;
+};
+
+namespace detail {
+
+/// Radii drawn from the distribution, deterministic from the generator.
+inline std::vector<double> draw_radii(const packing_options& o, std::mt19937_64& rng) {
+  std::vector<double> r(o.particles);
+  auto uniform01 = [&] { return double(rng() >> 11) * 0x1.0p-53; };
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    switch (o.sizes) {
+      case size_distribution::uniform:
+        r[i] = o.min_radius + (o.max_radius - o.min_radius) * uniform01();
+        break;
+      case size_distribution::bidisperse:
+        r[i] = i % 2 == 0 ? o.min_radius : o.max_radius;
+        break;
+      case size_distribution::lognormal: {
+        const double mu = 0.5 * std::log(o.min_radius * o.max_radius);
+        const double sigma = std::log(o.max_radius / o.min_radius) / 4.0;
+        double x;
+        do {  // Box–Muller, redrawn until inside [r_min, r_max]
+          const double u1 = 1.0 - uniform01(), u2 = uniform01();
+          const double z = std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+          x = std::exp(mu + sigma * z);
+        } while (x < o.min_radius || x > o.max_radius);
+        r[i] = x;
+        break;
+      }
+    }
+  }
+  return r;
+}
+
+inline void check(const packing_options& o, int dimension) {
+  if (o.particles < 2) throw invalid_input(granum::detail::concat("a packing needs at least 2 particles, got ", o.particles));
+  if (!(o.packing_fraction > 0 && o.packing_fraction < 1)) {
+    throw invalid_input(granum::detail::concat("packing fraction must be in (0, 1), got ", o.packing_fraction));
+  }
+  require_positive("minimum radius", o.min_radius);
+  require_positive("maximum radius", o.max_radius);
+  if (o.max_radius < o.min_radius) {
+    throw invalid_input(granum::detail::concat("maximum radius ", o.max_radius, " m is below the minimum radius ",
+                               o.min_radius, " m"));
+  }
+  require_positive("density", o.density);
+  require_non_negative("background damping", o.background_damping);
+  require_non_negative("time step", o.time_step);
+  require_positive("relaxation threshold", o.relaxation_threshold);
+  require_positive("compression inertial number", o.compression_inertial_number);
+  require_non_negative("initial speed", o.initial_speed);
+  const double insertion_limit = dimension == 2 ? 0.5 : 0.35;  // below random sequential jamming
+  if (!(o.insertion_fraction > 0 && o.insertion_fraction <= insertion_limit)) {
+    throw invalid_input(granum::detail::concat("insertion packing fraction must be in (0, ", insertion_limit,
+                               "], got ", o.insertion_fraction));
+  }
+}
+
+}  // namespace detail
+
+/// A relaxed random packing at the target packing fraction, with the contact law `law` and
+/// background friction γ_b of the options.
+template <Scalar S, int D, class Law>
+packing<S, D> random_packing(const packing_options& o, const Law& law) {
+  detail::check(o, D);
+  std::mt19937_64 rng(o.seed);
+  auto uniform01 = [&] { return double(rng() >> 11) * 0x1.0p-53; };
+  std::vector<double> radii = detail::draw_radii(o, rng);
+  double solid = 0;
+  for (double r : radii) solid += ball_volume<D>(r);
+  const double start_fraction = std::min(o.insertion_fraction, o.packing_fraction);
+  const double side0 = std::pow(solid / start_fraction, 1.0 / D);
+  const double side1 = std::pow(solid / o.packing_fraction, 1.0 / D);
+  const vec<double, D> lengths0 = vec<double, D>::Constant(side0);
+
+  // random sequential insertion without overlap, largest first, on a grid of cells
+  std::vector<std::size_t> order(radii.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return radii[a] > radii[b]; });
+  const double cell = 2.0 * o.max_radius;
+  const int cells = std::max(1, int(side0 / cell));
+  const double cell_size = side0 / cells;
+  std::vector<std::vector<std::uint32_t>> grid(std::size_t(std::pow(cells, D)));
+  std::vector<vec<double, D>> x(radii.size());
+  boundary::periodic_box<D> insertion_box(lengths0);
+  auto cell_of = [&](const vec<double, D>& p) {
+    std::array<int, D> c;
+    for (int a = 0; a < D; ++a) c[a] = std::min(cells - 1, int(p[a] / cell_size));
+    return c;
+  };
+  auto flat = [&](std::array<int, D> c) {
+    std::size_t f = 0;
+    for (int a = D - 1; a >= 0; --a) f = f * std::size_t(cells) + std::size_t((c[a] + cells) % cells);
+    return f;
+  };
+  const std::size_t max_attempts = 100000;
+  for (std::size_t k : order) {
+    bool placed = false;
+    for (std::size_t attempt = 0; attempt < max_attempts && !placed; ++attempt) {
+      vec<double, D> p;
+      for (int a = 0; a < D; ++a) p[a] = side0 * uniform01();
+      const auto c = cell_of(p);
+      bool free = true;
+      std::array<int, D> off;
+      off.fill(-1);
+      while (free) {
+        std::array<int, D> n;
+        for (int a = 0; a < D; ++a) n[a] = c[a] + off[a];
+        for (std::uint32_t j : grid[flat(n)]) {
+          const double reach = radii[k] + radii[j];
+          if (insertion_box.minimum_image(p - x[j]).squaredNorm() < reach * reach) {
+            free = false;
+            break;
+          }
+        }
+        int a = 0;
+        while (a < D && ++off[a] > 1) off[a++] = -1;
+        if (a == D || cells < 3) break;
+      }
+      if (cells < 3 && free) {  // tiny boxes: check every particle placed so far
+        for (auto& cellv : grid)
+          for (std::uint32_t j : cellv)
+            if (insertion_box.minimum_image(p - x[j]).norm() < radii[k] + radii[j]) free = false;
+      }
+      if (free) {
+        x[k] = p;
+        grid[flat(c)].push_back(std::uint32_t(k));
+        placed = true;
+      }
+    }
+    if (!placed) {
+      throw invalid_input(granum::detail::concat("could not insert particle ", k, " of radius ", radii[k],
+                                         " m without overlap at packing fraction ", start_fraction,
+                                         "; lower the insertion fraction"));
+    }
+  }
+
+  // particles, in the order drawn
+  packing<S, D> out;
+  const double lightest = o.density * ball_volume<D>(o.min_radius);
+  const double mstar = 0.5 * lightest;
+  double dt = o.time_step;
+  double tc = 0;
+  if constexpr (StabilityBoundedLaw<Law>) {
+    const double k = double(law.stability_stiffness());
+    double damping = 0;
+    if constexpr (requires { law.normal_damping; }) damping = double(law.normal_damping);
+    tc = contact::is_overdamped(k, damping, mstar) ? std::numbers::pi * std::sqrt(mstar / k)
+                                                   : contact::collision_time(k, damping, mstar);
+  } else {
+    if (dt <= 0) throw invalid_input("this contact law needs an explicit preparation time step");
+    tc = 50 * dt;
+  }
+  if (dt <= 0) dt = tc / 50;
+  out.time_step = dt;
+  const double speed = o.initial_speed * o.min_radius / tc;
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  auto& p = out.particles;
+  p.reserve(radii.size());
+  for (std::size_t i = 0; i < radii.size(); ++i) {
+    vec<S, D> v;
+    for (int a = 0; a < D; ++a) v[a] = S(speed * (2.0 * uniform01() - 1.0));
+    p.add_with_density(x[i], S(radii[i]), S(o.density), v, std::int64_t(i));
+  }
+
+  // compression: fast to a dilute fraction, then at the requested inertial number
+  const double dilute = std::min(o.packing_fraction, D == 2 ? 0.65 : 0.45);
+  const double side_dilute = std::pow(solid / dilute, 1.0 / D);
+  double mean_diameter = 0;
+  for (double r : radii) mean_diameter += 2 * r / double(radii.size());
+  double stiffness_scale = 1e4;
+  if constexpr (StabilityBoundedLaw<Law>) stiffness_scale = double(law.stability_stiffness());
+  const double reference_pressure = D == 2 ? stiffness_scale / 10 : stiffness_scale / (10 * mean_diameter);
+  const double slow_rate =
+      o.compression_inertial_number * std::sqrt(reference_pressure / o.density) / mean_diameter;
+  const double fast_strain = std::log(side0 / side_dilute);
+  const double slow_strain = std::log(side_dilute / side1);
+  const double fast_time = std::max(200 * dt, fast_strain / (20 * slow_rate));
+  const double slow_time = std::max(200 * dt, slow_strain / slow_rate);
+  const double total_time = fast_time + slow_time;
+  auto lengths_at = [=](double t) {
+    double s;
+    if (t <= fast_time) {
+      s = side0 * std::exp(-fast_strain * t / fast_time);
+    } else {
+      const double u = std::min(1.0, (t - fast_time) / slow_time);
+      s = side_dilute * std::exp(-slow_strain * u);
+    }
+    return vec<double, D>::Constant(s);
+  };
+  using compression = boundary::custom_protocol<D, decltype(lengths_at)>;
+  boundary::periodic_box<D, compression> box(compression{lengths_at});
+  system_options so;
+  so.threads = o.threads;
+  granum::system sys(law, box, neighbor::verlet_list<D>{},
+                     damping::background_friction<S>(S(o.background_damping)), so);
+  const std::size_t compression_steps = std::size_t(std::ceil(total_time / dt));
+  auto compressed = integrate_steps(velocity_verlet{}, sys, p, dt, compression_steps);
+  if (!compressed.ok()) throw run_error("preparation failed while compressing: " + compressed.message);
+  out.compression_steps = compressed.steps;
+  for (auto& w : compressed.warnings) out.warnings.push_back(w);
+
+  // relaxation at the final box until E_kin/E_pot < threshold
+  double ratio = 0;
+  auto relaxed = [&](const auto& s, const auto& q, const step_info&) {
+    const double epot = s.potential_energy(q);
+    const double ekin = s.kinetic_energy(q);
+    ratio = epot > 0 ? ekin / epot : std::numeric_limits<double>::infinity();
+    return ratio < o.relaxation_threshold;
+  };
+  auto relaxation = integrate_steps(velocity_verlet{}, sys, p, dt, o.max_relaxation_steps,
+                                    every(100, stop_when(relaxed)));
+  if (!relaxation.ok()) throw run_error("preparation failed while relaxing: " + relaxation.message);
+  out.relaxation_steps = relaxation.steps;
+  if (relaxation.status != run_status::stopped) {
+    out.warnings.push_back(granum::detail::concat("relaxation stopped after ", relaxation.steps,
+                                          " steps at E_kin/E_pot = ", ratio, ", above the threshold ",
+                                          o.relaxation_threshold));
+  }
+
+  // wrap into the box and measure
+  for (auto& xi : p.positions()) xi = sys.boundary().wrap(xi);
+  out.box_lengths = sys.boundary().lengths();
+  out.packing_fraction = p.solid_volume() / sys.boundary().volume();
+  double overlap = 0;
+  std::size_t contacts = 0;
+  sys.for_each_contact(p, [&](const auto& c) {
+    overlap += c.overlap;
+    ++contacts;
+  });
+  out.mean_overlap = contacts ? overlap / double(contacts) / p.mean_radius() : 0.0;
+  out.ekin_over_epot = ratio;
+  out.pressure = observe::pressure<D>(observe::stress(sys, p));
+  if (out.mean_overlap > 0.05) {
+    out.warnings.push_back(granum::detail::concat(
+        "mean overlap is ", 100 * out.mean_overlap, " % of the mean radius (above 5 %): packing "
+        "fraction ", o.packing_fraction, " is far above jamming for this contact law"));
+  }
+  if (contacts == 0) {
+    out.warnings.push_back(granum::detail::concat("the packing has no contacts: packing fraction ",
+                                          o.packing_fraction, " is below jamming"));
+  }
+  return out;
+}
+
+}  // namespace granum::prepare
