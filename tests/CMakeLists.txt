@@ -10,6 +10,8 @@ add_executable(granum_tests
   test_derivatives.cpp
   test_conservation.cpp
   test_errors.cpp
+  test_prepare.cpp
+  test_io.cpp
 )
 target_link_libraries(granum_tests PRIVATE granum::granum doctest::doctest granum_warnings)
 add_test(NAME granum_tests COMMAND granum_tests)
@@ -36,3 +38,11 @@ file(GLOB granum_fragments CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake
 foreach(fragment IN LISTS granum_fragments)
   include(${fragment})
 endforeach()
+
+# The main program, end to end at a CI-fast size.
+if(GRANUM_BUILD_EXAMPLES)
+  find_package(Python3 COMPONENTS Interpreter REQUIRED)
+  add_test(NAME cyclic_pure_shear_program
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/programs/check_cyclic_pure_shear.py
+            $<TARGET_FILE:cyclic_pure_shear> ${CMAKE_CURRENT_BINARY_DIR}/program-runs)
+endif()

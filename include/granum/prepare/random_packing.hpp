@@ -268,12 +268,18 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
   for (auto& w : compressed.warnings) out.warnings.push_back(w);
 
   // relaxation at the final box until E_kin/E_pot < threshold
+  // Below jamming E_pot vanishes and the ratio cannot fall: such a packing counts as relaxed when
+  // E_kin is below the threshold times the energy of an overlap of 1e-3 r̄ at every particle.
   double ratio = 0;
+  bool unjammed = false;
+  const double unjammed_energy = o.relaxation_threshold * double(o.particles) * 0.5 * stiffness_scale *
+                                 std::pow(0.5e-3 * mean_diameter, 2);
   auto relaxed = [&](const auto& s, const auto& q, const step_info&) {
     const double epot = s.potential_energy(q);
     const double ekin = s.kinetic_energy(q);
     ratio = epot > 0 ? ekin / epot : std::numeric_limits<double>::infinity();
-    return ratio < o.relaxation_threshold;
+    unjammed = !(ratio < o.relaxation_threshold) && ekin < unjammed_energy;
+    return ratio < o.relaxation_threshold || unjammed;
   };
   auto relaxation = integrate_steps(velocity_verlet{}, sys, p, dt, o.max_relaxation_steps,
                                     every(100, stop_when(relaxed)));
@@ -303,9 +309,10 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
         "mean overlap is ", 100 * out.mean_overlap, " % of the mean radius (above 5 %): packing "
         "fraction ", o.packing_fraction, " is far above jamming for this contact law"));
   }
-  if (contacts == 0) {
-    out.warnings.push_back(granum::detail::concat("the packing has no contacts: packing fraction ",
-                                          o.packing_fraction, " is below jamming"));
+  if (unjammed || contacts == 0) {
+    out.warnings.push_back(granum::detail::concat(
+        "the packing is not jammed (", contacts, " contacts, pressure ", out.pressure,
+        "): packing fraction ", o.packing_fraction, " is below jamming"));
   }
   return out;
 }

@@ -1,0 +1,137 @@
+#!/usr/bin/env python3
+"""Smoke test of the cyclic_pure_shear program at a CI-fast size (standard library only).
+
+Checks every output file and the CSV headers, the row counts, the sign change of tau at every
+strain reversal, closed p-gamma loops after the transient, the inertial-number warning, and that
+bad flags and bad input files exit non-zero with a message and leave no files behind.
+
+usage: check_cyclic_pure_shear.py PROGRAM SCRATCH_DIR
+"""
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+HEADER_2D = ("step,time,cycle,gamma,eps_xx,eps_yy,Lx,Ly,sigma_xx,sigma_yy,sigma_xy,p,tau,"
+             "tau_over_p,fabric_xx,fabric_yy,fabric_xy,coordination,ekin,epot,ekin_over_epot,"
+             "inertial_number")
+HEADER_3D = ("step,time,cycle,gamma,eps_xx,eps_yy,eps_zz,Lx,Ly,Lz,sigma_xx,sigma_yy,sigma_zz,"
+             "sigma_xy,p,tau,tau_over_p,fabric_xx,fabric_yy,fabric_zz,fabric_xy,coordination,"
+             "ekin,epot,ekin_over_epot,inertial_number")
+CYCLES = "cycle,step,p,tau,tau_over_p,fabric_anisotropy,coordination,ekin_over_epot"
+failures = []
+
+
+def check(condition, what):
+    print(("ok    " if condition else "FAIL  ") + what)
+    if not condition:
+        failures.append(what)
+
+
+def run(program, *args):
+    return subprocess.run([program, *args], capture_output=True, text=True)
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def main():
+    program, scratch = sys.argv[1], sys.argv[2]
+    shutil.rmtree(scratch, ignore_errors=True)
+    os.makedirs(scratch)
+
+    # a small 2D run: 6 cycles, 40 samples per cycle
+    out = os.path.join(scratch, "run2d")
+    cycles, samples = 6, 40
+    r = run(program, "--particles", "200", "--cycles", str(cycles), "--samples-per-cycle",
+            str(samples), "--amplitude", "0.005", "--output", out, "--quiet", "--no-plots",
+            "--threads", "1")
+    check(r.returncode == 0, f"2D run exits 0 ({r.stderr.strip()[-200:]})")
+    for name in ("trace.csv", "cycles.csv", "packing_initial.csv", "packing_final.csv", "summary.json"):
+        check(os.path.isfile(os.path.join(out, name)), f"writes {name}")
+    with open(os.path.join(out, "trace.csv")) as f:
+        check(f.readline().strip() == HEADER_2D, "trace.csv header")
+    with open(os.path.join(out, "cycles.csv")) as f:
+        check(f.readline().strip() == CYCLES, "cycles.csv header")
+    with open(os.path.join(out, "packing_final.csv")) as f:
+        check(f.readline().startswith("# box "), "packing_final.csv box line")
+        check(f.readline().strip() == "id,x,y,radius,vx,vy", "packing_final.csv header")
+    trace = rows(os.path.join(out, "trace.csv"))
+    cycle_rows = rows(os.path.join(out, "cycles.csv"))
+    summary = json.load(open(os.path.join(out, "summary.json")))
+    check(len(trace) == cycles * samples + 1, f"trace has C*K + 1 = {cycles * samples + 1} rows")
+    check(len(cycle_rows) == cycles + 1, f"cycles has C + 1 = {cycles + 1} rows")
+    per_cycle = summary["parameters"]["steps_per_cycle"]
+    check(all(int(t["step"]) == n * per_cycle // samples for n, t in enumerate(trace)),
+          "samples at steps n S/K")
+    check(all(int(t["cycle"]) == int(t["step"]) // per_cycle for t in trace), "cycle = floor(step/S)")
+    check(all(float(t["inertial_number"]) >= 0 for t in trace), "inertial number at every sample")
+    check(summary["status"] == "completed", "summary status completed")
+    for key in ("wall_time_seconds", "particle_steps_per_second", "energy_balance_error", "warnings"):
+        check(key in summary, f"summary has {key}")
+    check(summary["energy_balance_error"] < 1e-2, f"energy balance error {summary['energy_balance_error']:.2e} < 1e-2")
+
+    # tau changes sign within every half cycle: positive while loading, negative while unloading
+    half = samples // 2
+    signs = True
+    for c in range(cycles):
+        loading = [float(t["tau"]) for t in trace[c * samples:c * samples + half + 1]]
+        unloading = [float(t["tau"]) for t in trace[c * samples + half:(c + 1) * samples + 1]]
+        signs = signs and max(loading) > 0 > min(unloading) and loading[-1] > 0 and unloading[-1] < 0
+    check(signs, "tau > 0 at the end of every loading half and < 0 at the end of every unloading half")
+
+    # closed loops after the transient: p at the start of the last cycles changes by < 2 %
+    p_start = [float(c["p"]) for c in cycle_rows]
+    change = max(abs(p_start[k + 1] - p_start[k]) / p_start[k] for k in range(len(p_start) - 3, len(p_start) - 1))
+    check(change < 0.02, f"p at the start of the last cycles changes by {100 * change:.2f} % < 2 %")
+
+    # a fast shear raises the inertial-number warning
+    fast = os.path.join(scratch, "fast")
+    r = run(program, "--particles", "150", "--cycles", "1", "--steps-per-cycle", "800",
+            "--samples-per-cycle", "40", "--output", fast, "--quiet", "--no-plots", "--threads", "1")
+    warned = r.returncode == 0 and any("inertial number exceeded" in w
+                                       for w in json.load(open(os.path.join(fast, "summary.json")))["warnings"])
+    check(warned, "a fast shear warns that the inertial number exceeded the target")
+
+    # 3D, float, from the final 2D-style packing of a 3D preparation
+    out3 = os.path.join(scratch, "run3d")
+    r = run(program, "--dimension", "3", "--particles", "150", "--cycles", "1", "--samples-per-cycle",
+            "20", "--precision", "float", "--output", out3, "--quiet", "--no-plots", "--vtk-every", "10",
+            "--threads", "1")
+    check(r.returncode == 0, f"3D float run exits 0 ({r.stderr.strip()[-200:]})")
+    with open(os.path.join(out3, "trace.csv")) as f:
+        check(f.readline().strip() == HEADER_3D, "3D trace.csv header")
+    check(os.path.isfile(os.path.join(out3, "snapshots.pvd")), "VTK collection written")
+
+    # restart from a packing file
+    again = os.path.join(scratch, "again")
+    r = run(program, "--input", os.path.join(out, "packing_final.csv"), "--cycles", "1",
+            "--samples-per-cycle", "40", "--output", again, "--quiet", "--no-plots", "--threads", "1")
+    check(r.returncode == 0 and len(rows(os.path.join(again, "trace.csv"))) == 41, "runs from --input")
+
+    # bad flags and bad files: non-zero, a message, nothing written
+    bad_file = os.path.join(scratch, "bad.csv")
+    with open(bad_file, "w") as f:
+        f.write("# box 1 1\nx,y,radius\n0.1,0.2,0.01\n0.5,oops,0.01\n")
+    for args, needle in ((["--particles", "-5"], "--particles"), (["--phi", "1.5"], "packing fraction"),
+                         (["--profile", "zigzag"], "--profile"), (["--bogus"], "unknown flag"),
+                         (["--steps-per-cycle", "1001"], "multiple"),
+                         (["--input", bad_file], "bad.csv:4"),
+                         (["--dt", "1e-3"], "stability limit")):
+        target = os.path.join(scratch, "refused")
+        shutil.rmtree(target, ignore_errors=True)
+        r = run(program, *args, "--particles" if "--particles" not in args else "--quiet",
+                *(["150"] if "--particles" not in args else []), "--output", target, "--quiet", "--no-plots")
+        check(r.returncode != 0 and needle in r.stderr and not os.path.exists(target),
+              f"{' '.join(args)} refused with '{needle}' and no output ({r.stderr.strip()[:120]})")
+
+    print(f"{len(failures)} failed" if failures else "all checks passed")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
