@@ -13,3 +13,6 @@ endforeach()
 add_executable(cyclic_pure_shear cyclic_pure_shear.cpp)
 target_link_libraries(cyclic_pure_shear PRIVATE granum::granum granum_warnings)
 target_compile_definitions(cyclic_pure_shear PRIVATE GRANUM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(first_simulation first_simulation.cpp)
+target_link_libraries(first_simulation PRIVATE granum::granum granum_warnings)
