@@ -7,7 +7,8 @@
 //   δσ^h = 2B δε_v + A S δγ + β_p (σ^h_steady − σ^h) |δγ|        (eqs. 3 and 7)
 //   δτ   = A δε_v + 2G S δγ                                        (eq. 3)
 //   δA   = β_A |δγ| (sign(δγ) A_max − A)                           (eq. 5)
-//   S    = 1 − (τ/σ_ref) sign(δγ)/s_max                            (eq. 4: σ_ref = σ^h; eq. 9: σ^h_steady)
+//   S    = 1 − (τ/σ_ref) sign(δγ)/s_max                            (eq. 4: σ_ref = σ^h; eq. 9:
+//   σ^h_steady)
 //
 // Every parameter set names the convention its numbers belong to (convention.hpp): a factor in γ
 // or in the stresses rescales G, A, β_A, β_p (and B), so numbers without a convention cannot be
@@ -58,7 +59,9 @@ struct parameter_set {
   model::convention convention = granum_convention();
 
   /// ξ = 2G/(σ^h_steady s_max), the rate at which τ saturates when S uses σ^h_steady (eq. 11).
-  double saturation_rate() const { return 2 * shear_modulus / (steady_pressure * max_stress_ratio); }
+  double saturation_rate() const {
+    return 2 * shear_modulus / (steady_pressure * max_stress_ratio);
+  }
 };
 
 /// The seed's Table 2, improved-model column, in granum's convention (SPEC §3).

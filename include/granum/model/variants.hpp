@@ -7,9 +7,10 @@
 //                       Default R = current_pressure (S of eq. 4).
 //   improved_model<R>   the seed's modification: pressure stabilisation β_p (σ^h_steady − σ^h)|δγ|
 //                       (eq. 7) and β_A tied to the limit-cycle condition β_A = ξ = 2G/(σ^h_steady
-//                       s_max) (eq. 12). Default R = steady_pressure (S of eq. 9), the paper's "small
-//                       modification in the definition of the stress anisotropy": with the current
-//                       pressure in S and Table 2's values the pressure grows instead of falling.
+//                       s_max) (eq. 12). Default R = steady_pressure (S of eq. 9), the paper's
+//                       "small modification in the definition of the stress anisotropy". (With
+//                       the current pressure in S, Table 2's values and g = 0.001 the cycle-start
+//                       pressure falls more slowly: 9.9 N/m after 200 cycles instead of 6.8.)
 //
 // Both share the tangent of eqs. 3–5 and 7; see parameters.hpp for the incremental law.
 
@@ -50,9 +51,8 @@ tangent magnanimo_luding_tangent(const parameter_set& p, const Ratio& ratio, con
                                  int direction, double anisotropy_rate, double pressure_rate) {
   const double reference = ratio.reference_pressure(p, x);
   if (!(reference > 0)) {
-    throw run_error(concat("the pressure normalising tau in S reached ", reference,
-                           " (tau = ", x.shear_stress,
-                           "): the model is undefined at non-positive pressure"));
+    throw run_error(concat("the pressure normalising tau in S reached ", reference, " (tau = ",
+                           x.shear_stress, "): the model is undefined at non-positive pressure"));
   }
   const double d = direction;
   tangent t;
@@ -75,17 +75,19 @@ class original_model {
       : params_(std::move(p)), ratio_(std::move(ratio)) {
     detail::check_common(params_, Ratio::uses_steady_pressure);
     if (params_.pressure_rate != 0) {
-      throw invalid_input(detail::concat(
-          "the original model has no pressure stabilisation: beta_p must be 0, got ",
-          params_.pressure_rate, " (use the improved model for eq. 7)"));
+      throw invalid_input(
+          detail::concat("the original model has no pressure stabilisation: beta_p must be 0, got ",
+                         params_.pressure_rate, " (use the improved model for eq. 7)"));
     }
   }
   model::tangent tangent(const state& x, int direction) const {
-    return detail::magnanimo_luding_tangent(params_, ratio_, x, direction,
-                                            params_.anisotropy_rate, 0.0);
+    return detail::magnanimo_luding_tangent(params_, ratio_, x, direction, params_.anisotropy_rate,
+                                            0.0);
   }
   const parameter_set& parameters() const { return params_; }
-  std::string name() const { return detail::concat("original (S from ", Ratio::name, " pressure)"); }
+  std::string name() const {
+    return detail::concat("original (S from ", Ratio::name, " pressure)");
+  }
 
  private:
   parameter_set params_;
@@ -103,11 +105,13 @@ class improved_model {
     params_.anisotropy_rate = params_.saturation_rate();
   }
   model::tangent tangent(const state& x, int direction) const {
-    return detail::magnanimo_luding_tangent(params_, ratio_, x, direction,
-                                            params_.anisotropy_rate, params_.pressure_rate);
+    return detail::magnanimo_luding_tangent(params_, ratio_, x, direction, params_.anisotropy_rate,
+                                            params_.pressure_rate);
   }
   const parameter_set& parameters() const { return params_; }
-  std::string name() const { return detail::concat("improved (S from ", Ratio::name, " pressure)"); }
+  std::string name() const {
+    return detail::concat("improved (S from ", Ratio::name, " pressure)");
+  }
 
  private:
   parameter_set params_;
