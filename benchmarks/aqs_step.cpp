@@ -1,0 +1,164 @@
+// One athermal quasi-static step of the seed's scene, per minimiser: 10 000 disks (radii uniform
+// in [3.7, 7.4] mm, k = 1e4 N/m) at φ = 0.85, pure-shear increment λ = 1 + 1e-5 (LAMMPS: x scale
+// 1.00001, y volume), relative tolerance 1e-10. Prints a table and, with --lammps DIR, writes the
+// relaxed packing as a LAMMPS data file for the side-by-side run (benchmarks/lammps/).
+// With --cycles C it also runs C cycles of the seed protocol (80 steps per cycle, g = 0.001,
+// one-sided cosine) with --protocol-solver and prints the per-cycle cost.
+//
+//   aqs_step [--particles N] [--lammps DIR] [--solvers a,b,...] [--cycles C] [--protocol-solver S]
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <granum/granum.hpp>
+#include <granum/minimize/minimize.hpp>
+
+using namespace granum;
+namespace gm = granum::minimize;
+using clock_type = std::chrono::steady_clock;
+
+namespace {
+double seconds_since(clock_type::time_point t0) {
+  return std::chrono::duration<double>(clock_type::now() - t0).count();
+}
+
+struct scene {
+  particles<double, 2> p;
+  vec<double, 2> lengths;
+};
+
+scene random_scene(std::size_t n, double phi, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<double> radius(n);
+  double solid = 0;
+  for (auto& r : radius) {
+    r = 3.7e-3 + 3.7e-3 * u(rng);
+    solid += ball_volume<2>(r);
+  }
+  const double side = std::sqrt(solid / phi);
+  scene s;
+  s.lengths = vec<double, 2>::Constant(side);
+  for (std::size_t i = 0; i < n; ++i) s.p.add_with_density(vec<double, 2>(side * u(rng), side * u(rng)), radius[i], 20.0);
+  return s;
+}
+
+using protocol = boundary::pure_shear<2, boundary::linear_ramp>;
+auto make_system(const vec<double, 2>& lengths, double amplitude) {
+  return granum::system(contact::linear_spring_dashpot<double>(1e4, 0.2938),
+                        boundary::periodic_box<2, protocol>(protocol(lengths, boundary::linear_ramp{amplitude, 1.0})),
+                        neighbor::verlet_list<2>{}, granum::damping::no_background_friction{},
+                        system_options{dashpot_velocity::full, false, 1});
+}
+
+void write_lammps(const std::string& dir, const particles<double, 2>& p, const vec<double, 2>& l) {
+  std::ofstream out(dir + "/packing.data");
+  out.precision(17);
+  out << "granum relaxed packing, " << p.size() << " disks\n\n" << p.size() << " atoms\n1 atom types\n\n";
+  out << "0 " << l[0] << " xlo xhi\n0 " << l[1] << " ylo yhi\n-0.05 0.05 zlo zhi\n\nAtoms # sphere\n\n";
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    // id type diameter density x y z (density is reset per disc area in the input)
+    out << i + 1 << " 1 " << 2 * p.radii()[i] << " 1000 " << p.positions()[i][0] << " "
+        << p.positions()[i][1] << " 0\n";
+  }
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::size_t n = 10000;
+  std::string lammps_dir, solvers = "fire2,fire,cg,trust-region,lbfgs,gradient-descent", protocol_solver = "";
+  std::size_t cycles = 0;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    auto next = [&] { return std::string(a + 1 < argc ? argv[++a] : ""); };
+    if (arg == "--particles") n = std::stoul(next());
+    else if (arg == "--lammps") lammps_dir = next();
+    else if (arg == "--solvers") solvers = next();
+    else if (arg == "--cycles") cycles = std::stoul(next());
+    else if (arg == "--protocol-solver") protocol_solver = next();
+  }
+  const double increment = 1e-5, tolerance = 1e-10;
+  auto s = random_scene(n, 0.85, 2024);
+  auto t0 = clock_type::now();
+  {
+    auto sys = make_system(s.lengths, increment);
+    const auto r = gm::minimize(sys, s.p, gm::fire2{}, gm::convergence::relative(tolerance));
+    std::printf("preparation: random insertion + FIRE 2.0 at fixed box: %s, %zu iterations, %.2f s, p = %.4g N/m\n",
+                to_string(r.status), r.iterations, seconds_since(t0),
+                observe::pressure<2>(observe::stress(sys, s.p, false)));
+    // one force evaluation of the fast loop
+    gm::landscape l(sys, s.p, false);
+    const int reps = 200;
+    t0 = clock_type::now();
+    for (int k = 0; k < reps; ++k) l.evaluate();
+    const double eval = seconds_since(t0) / reps;
+    gm::landscape lc(sys, s.p, true);
+    lc.evaluate();
+    gm::field<2> v = lc.force(), hv;
+    t0 = clock_type::now();
+    for (int k = 0; k < reps; ++k) lc.hessian_vector(v, hv);
+    const double hvp = seconds_since(t0) / reps;
+    t0 = clock_type::now();
+    for (int k = 0; k < reps; ++k) sys.compute_forces(s.p);
+    const double core = seconds_since(t0) / reps;
+    std::printf("force evaluation (landscape, with energy): %.3f ms; with curvature kept: see HVP; "
+                "Hessian-vector product: %.3f ms; system::compute_forces: %.3f ms; contacts %zu\n",
+                1e3 * eval, 1e3 * hvp, 1e3 * core, l.state().contacts);
+    if (!lammps_dir.empty()) write_lammps(lammps_dir, s.p, sys.boundary().lengths());
+  }
+  std::printf("\none AQS step, N = %zu, phi = 0.85, lambda = 1 + %.0e, relative tolerance %.0e\n", n, increment, tolerance);
+  std::printf("%-18s %-14s %10s %10s %10s %10s %12s %12s\n", "solver", "status", "time[s]", "iter",
+              "forces", "HVPs", "max|F|/fbar", "|F|_2 [N]");
+  std::stringstream list(solvers);
+  std::string name;
+  while (std::getline(list, name, ',')) {
+    auto p = s.p;
+    auto sys = make_system(s.lengths, increment);
+    sys.prepare(p);
+    sys.advance_to(1.0, p);
+    gm::convergence c = gm::convergence::relative(tolerance);
+    if (name == "gradient-descent") c.max_iterations = 20000;
+    t0 = clock_type::now();
+    const auto r = gm::minimize(sys, p, gm::make_minimizer(name), c);
+    const double dt = seconds_since(t0);
+    double norm2 = 0;
+    for (const auto& f : p.forces()) norm2 += f.squaredNorm();
+    std::printf("%-18s %-14s %10.3f %10zu %10zu %10zu %12.3g %12.3g\n", name.c_str(), to_string(r.status), dt,
+                r.iterations, r.force_evaluations, r.hessian_vector_products, r.residual, std::sqrt(norm2));
+    if (!r.converged()) std::printf("    %s\n", r.message.c_str());
+    std::fflush(stdout);
+  }
+  if (cycles > 0 && !protocol_solver.empty()) {
+    using cosine = boundary::pure_shear<2, boundary::one_sided_cosine>;
+    auto p = s.p;
+    granum::system sys(contact::linear_spring_dashpot<double>(1e4, 0.2938),
+                       boundary::periodic_box<2, cosine>(cosine(s.lengths, boundary::one_sided_cosine{0.001, 0.5})),
+                       neighbor::verlet_list<2>{}, granum::damping::no_background_friction{},
+                       system_options{dashpot_velocity::full, false, 1});
+    std::printf("\nseed protocol with %s: 80 strain steps per cycle, g = 0.001\n", protocol_solver.c_str());
+    std::printf("%6s %10s %12s %12s %10s %10s\n", "cycle", "time[s]", "s/step", "forces/step", "failed", "p[N/m]");
+    const auto solver = gm::make_minimizer(protocol_solver);
+    auto start = clock_type::now();
+    std::size_t forces = 0, failed = 0;
+    double total = 0;
+    for (std::size_t cycle = 1; cycle <= cycles; ++cycle) {
+      forces = failed = 0;
+      auto observer = [&](const auto&, const auto&, std::size_t step, const gm::minimize_result& r) {
+        if (step > 0) forces += r.force_evaluations, failed += !r.converged();
+      };
+      start = clock_type::now();
+      gm::aqs(sys, p, 80, 1, solver, gm::convergence::relative(tolerance), observer);
+      const double dt = seconds_since(start);
+      total += dt;
+      std::printf("%6zu %10.2f %12.4f %12.1f %10zu %10.4g\n", cycle, dt, dt / 80, double(forces) / 80, failed,
+                  observe::pressure<2>(observe::stress(sys, p, false)));
+      std::fflush(stdout);
+    }
+    std::printf("extrapolated full seed protocol (200 cycles x 80 steps): %.1f min\n", total / double(cycles) * 200 / 60);
+  }
+}

@@ -1,0 +1,48 @@
+#pragma once
+// minimize(sys, p, solver, criteria): relaxes the particles to a minimum of the system's energy
+// at fixed box with a minimiser policy, and returns what it did (status, iterations, force and
+// Hessian-vector evaluations, residual, energy). Afterwards p holds the conservative forces of
+// the final state and zero velocities (statics), whatever the minimiser.
+//
+// A minimiser that needs more than the system offers is refused at compile time: trust_region
+// and gradient_descent need a HessianSystem (a law with stiffness(c)), nonlinear_cg and lbfgs an
+// EnergySystem (a law with energy(c)), fire and fire2 only forces.
+
+#include <type_traits>
+
+#include "granum/concepts/minimizer.hpp"
+#include "granum/minimize/convergence.hpp"
+#include "granum/minimize/landscape.hpp"
+
+namespace granum::minimize {
+
+namespace detail {
+template <class M>
+constexpr bool uses_curvature() {
+  if constexpr (requires { M::uses_curvature; }) {
+    return M::uses_curvature;
+  } else {
+    return M::needs == requirement::hessian;
+  }
+}
+}  // namespace detail
+
+template <class M, ForceSystem System>
+minimize_result minimize(System& sys, typename System::particles_type& p, const M& solver,
+                         const convergence& criteria = {}) {
+  static_assert(M::needs != requirement::hessian || HessianSystem<System>,
+                "granum::minimize: this minimiser uses Hessian-vector products, but the system's "
+                "contact law has no stiffness(c) = φ''(δ) (it does not model HessianContactLaw); "
+                "use fire, fire2, cg or lbfgs, or give the law a stiffness");
+  static_assert(M::needs != requirement::energy || EnergySystem<System>,
+                "granum::minimize: this minimiser needs an energy, but the system's contact law "
+                "has no energy(c) = φ(δ) (it does not model ConservativeContactLaw); use fire or fire2");
+  static_assert(Minimizer<M, System>, "granum::minimize: the solver does not model Minimizer");
+  sys.prepare(p);
+  landscape<System> l(sys, p, detail::uses_curvature<M>());
+  minimize_result r = solver.run(l, criteria);
+  l.finish();
+  return r;
+}
+
+}  // namespace granum::minimize

@@ -1,0 +1,9 @@
+# Static solvers: one doctest executable, one translation unit per file.
+add_executable(granum_minimize_tests
+  minimize/main.cpp
+  minimize/test_hessian.cpp
+  minimize/test_minimizers.cpp
+  minimize/test_aqs.cpp
+)
+target_link_libraries(granum_minimize_tests PRIVATE granum::granum doctest::doctest granum_warnings)
+add_test(NAME granum_minimize_tests COMMAND granum_minimize_tests)
