@@ -13,6 +13,7 @@
 #include <granum/io/json.hpp>
 #include <granum/io/packing_csv.hpp>
 #include <granum/io/vtk.hpp>
+#include <granum/minimize/minimize.hpp>
 #include <granum/prepare/random_packing.hpp>
 
 #include <chrono>
@@ -64,6 +65,11 @@ packing_initial.csv, packing_final.csv, summary.json, cycle_loops.png, pressure_
   --relaxation-threshold X  preparation stops relaxing when E_kin/E_pot < X (1e-8)
   --samples-per-cycle K     trace rows per cycle (80)
   --vtk-every K             write a VTK snapshot every K samples (0: none)
+  --solver NAME             verlet (dynamics, default) or a static solver: fire|fire2|cg|
+                            trust-region|gradient-descent|lbfgs (athermal quasi-static steps)
+  --strain-steps-per-cycle K   strain steps per cycle of a static solver (80)
+  --tolerance T             static solvers: max particle force <= T x mean contact force (1e-10)
+  --moduli                  write moduli.json: the athermal moduli B and G of the packing
   --no-plots                do not call the plotting script
   --quiet                   no progress line
   --help                    this text
@@ -92,6 +98,10 @@ struct config {
   std::size_t vtk_every = 0;
   bool plots = true;
   bool quiet = false;
+  std::string solver = "verlet";
+  std::size_t strain_steps_per_cycle = 80;
+  double tolerance = 1e-10;
+  bool moduli = false;
 };
 
 config parse(int argc, char** argv) {
@@ -100,8 +110,9 @@ config parse(int argc, char** argv) {
       {"particles", "phi", "dimension", "cycles", "amplitude", "profile", "steps-per-cycle",
        "inertial-number", "dt", "seed", "input", "output", "threads", "precision",
        "size-distribution", "rmin", "rmax", "density", "stiffness", "normal-damping",
-       "background-damping", "relaxation-threshold", "samples-per-cycle", "vtk-every"},
-      {"quiet", "help", "no-plots"});
+       "background-damping", "relaxation-threshold", "samples-per-cycle", "vtk-every", "solver",
+       "strain-steps-per-cycle", "tolerance"},
+      {"quiet", "help", "no-plots", "moduli"});
   if (f.has("help")) {
     std::cout << usage;
     std::exit(0);
@@ -163,6 +174,18 @@ config parse(int argc, char** argv) {
   const long long vtk = f.integer("vtk-every", 0);
   if (vtk < 0) throw examples::usage_error("--vtk-every must be non-negative");
   c.vtk_every = std::size_t(vtk);
+  c.solver = f.choice("solver", "verlet", {"verlet", "fire", "fire2", "cg", "trust-region", "gradient-descent", "lbfgs"});
+  c.strain_steps_per_cycle = positive_integer("strain-steps-per-cycle", 80);
+  c.tolerance = f.number("tolerance", 1e-10);
+  if (!(c.tolerance > 0)) throw examples::usage_error("--tolerance must be positive");
+  c.moduli = f.has("moduli");
+  if (c.solver != "verlet") {
+    if (c.float_precision) throw examples::usage_error("the static solvers run in double: drop --precision float");
+    if (f.has("steps-per-cycle") || f.has("inertial-number")) {
+      throw examples::usage_error("--solver " + c.solver + " takes --strain-steps-per-cycle, not --steps-per-cycle or --inertial-number");
+    }
+    if (c.profile == "ramp" && c.cycles != 1) throw examples::usage_error("--profile ramp runs once");
+  }
   c.quiet = f.has("quiet");
   c.plots = !f.has("no-plots");
   return c;
@@ -183,20 +206,30 @@ std::pair<double, double> material(const config& c) {
   return {k, gamma};
 }
 
-/// The pure-shear stretch λ(t) of each profile and its peak dγ/dt per unit 1/T.
-struct shear_profile {
-  std::string name;
+/// Isochoric pure shear with the stretch λ(t) of a profile (plane strain in 3D: L_z fixed).
+template <int D>
+struct shear_protocol {
+  vec<double, D> initial_lengths;
+  std::string profile;
   double amplitude;
   double cycle_time;
   double stretch(double t) const {
-    if (name == "one-sided") return boundary::one_sided_cosine{amplitude, 0.5 * cycle_time}.stretch(t);
-    if (name == "symmetric") return boundary::symmetric_sine{amplitude, cycle_time}.stretch(t);
+    if (profile == "one-sided") return boundary::one_sided_cosine{amplitude, 0.5 * cycle_time}.stretch(t);
+    if (profile == "symmetric") return boundary::symmetric_sine{amplitude, cycle_time}.stretch(t);
     return boundary::linear_ramp{amplitude, cycle_time}.stretch(t);
   }
-  /// T · max |dγ/dt| with γ = 2 ln λ.
-  static double peak_rate_factor(const std::string& name, double g) {
-    if (name == "one-sided") return 4.0 * std::numbers::pi * g;  // 2 λ'/λ, λ' = g π/T_half sin
-    if (name == "symmetric") return 4.0 * std::numbers::pi * g;
+  vec<double, D> lengths(double t) const {
+    const double lambda = stretch(t);
+    vec<double, D> l = initial_lengths;
+    l[0] *= lambda;
+    l[1] /= lambda;
+    return l;
+  }
+  double period() const { return cycle_time; }
+  /// T · max |dγ/dt| with γ = 2 ln λ (at small g).
+  static double peak_rate_factor(const std::string& profile, double g) {
+    if (profile == "one-sided") return 4.0 * std::numbers::pi * g;  // λ' = g π/T_half sin
+    if (profile == "symmetric") return 4.0 * std::numbers::pi * g;  // λ' = 2π g/T cos
     return 2.0 * g;
   }
 };
@@ -208,6 +241,139 @@ std::string axis_columns(const std::string& prefix, const std::string& single = 
   std::string s;
   for (int a = 0; a < D; ++a) s += (a ? "," : "") + prefix + axes[a] + (single.empty() ? axes[a] : "");
   return s;
+}
+
+/// Writes trace.csv (one row per sample), cycles.csv (one row per cycle start), VTK snapshots and
+/// the progress line; tracks the inertial number and the energy balance.
+template <int D>
+struct recorder {
+  const config& c;
+  std::size_t steps_per_cycle, total_steps;
+  double mean_diameter;
+  std::ofstream trace, cycles;
+  double max_inertial = 0;
+  std::size_t inertial_exceeded_at = 0;
+  bool inertial_exceeded = false;
+  double balance0 = 0, balance_scale = 0, balance_error = 0;
+  std::vector<std::pair<std::string, double>> snapshots;
+  std::size_t samples = 0;
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now(), last = start;
+
+  recorder(const config& config, std::size_t per_cycle, std::size_t total, double diameter)
+      : c(config), steps_per_cycle(per_cycle), total_steps(total), mean_diameter(diameter),
+        trace(c.output + "/trace.csv"), cycles(c.output + "/cycles.csv") {
+    if (!trace || !cycles) throw run_error("cannot write into " + c.output);
+    trace << "step,time,cycle,gamma," << axis_columns<D>("eps_") << "," << axis_columns<D>("L", "-")
+          << "," << axis_columns<D>("sigma_") << ",sigma_xy,p,tau,tau_over_p," << axis_columns<D>("fabric_")
+          << ",fabric_xy,coordination,ekin,epot,ekin_over_epot,inertial_number\n";
+    cycles << "cycle,step,p,tau,tau_over_p,fabric_anisotropy,coordination,ekin_over_epot\n";
+  }
+
+  /// Statics: time, E_kin and the inertial number are 0 and `step` counts strain steps.
+  template <class System, class Particles>
+  void record(const System& s, const Particles& q, std::size_t step, double time, bool statics) {
+    auto exact = [](double v) { return io::detail::exact(v); };
+    const auto sigma = observe::stress(s, q);
+    const auto fab = observe::fabric(s, q);
+    const auto e = observe::energies(s, q);
+    const double pressure = observe::pressure<D>(sigma);
+    const double tau = observe::deviatoric_stress<D>(sigma);
+    const auto eps = observe::strain(s.boundary());
+    const double gamma = eps[1] - eps[0];
+    double inertial = 0;
+    if (!statics && step > 0) {
+      inertial = observe::inertial_number(observe::deviatoric_strain_rate(s.boundary()), mean_diameter,
+                                          pressure, c.density);
+      max_inertial = std::max(max_inertial, inertial);
+      if (inertial > c.inertial_number && !inertial_exceeded) {
+        inertial_exceeded = true;
+        inertial_exceeded_at = step;
+      }
+    }
+    if (!statics) {
+      if (step == 0) balance0 = e.balance;
+      balance_scale = std::max({balance_scale, e.kinetic + e.potential,
+                                e.dissipated_dashpot + e.dissipated_background, std::abs(e.work)});
+      balance_error = std::max(balance_error, std::abs(e.balance - balance0));
+    }
+    const double kinetic = statics ? 0.0 : e.kinetic;
+    const double ratio = statics ? 0.0 : e.ratio;
+    trace << step << ',' << exact(time) << ',' << step / steps_per_cycle << ',' << exact(gamma);
+    for (int a = 0; a < D; ++a) trace << ',' << exact(eps[a]);
+    for (int a = 0; a < D; ++a) trace << ',' << exact(s.boundary().lengths()[a]);
+    for (int a = 0; a < D; ++a) trace << ',' << exact(sigma(a, a));
+    trace << ',' << exact(sigma(0, 1)) << ',' << exact(pressure) << ',' << exact(tau) << ','
+          << exact(pressure > 0 ? tau / pressure : 0.0);
+    for (int a = 0; a < D; ++a) trace << ',' << exact(fab.tensor(a, a));
+    trace << ',' << exact(fab.tensor(0, 1)) << ',' << exact(fab.coordination) << ',' << exact(kinetic)
+          << ',' << exact(e.potential) << ',' << exact(ratio) << ',' << exact(inertial) << '\n';
+    if (step % steps_per_cycle == 0) {
+      cycles << step / steps_per_cycle << ',' << step << ',' << exact(pressure) << ',' << exact(tau) << ','
+             << exact(pressure > 0 ? tau / pressure : 0.0) << ',' << exact(fab.anisotropy) << ','
+             << exact(fab.coordination) << ',' << exact(ratio) << '\n';
+    }
+    if (c.vtk_every > 0 && samples % c.vtk_every == 0) {
+      char name[64];
+      std::snprintf(name, sizeof name, "snapshot_%06zu.vtu", snapshots.size());
+      io::write_vtu(c.output + "/" + name, q, s.boundary());
+      snapshots.emplace_back(name, statics ? double(step) : time);
+      io::write_pvd(c.output + "/snapshots.pvd", snapshots);
+    }
+    ++samples;
+    progress(step);
+  }
+
+  void progress(std::size_t step) {
+    const auto now = std::chrono::steady_clock::now();
+    if (c.quiet || (std::chrono::duration<double>(now - last).count() < 1.0 && step != total_steps)) return;
+    last = now;
+    const double elapsed = std::chrono::duration<double>(now - start).count();
+    const double speed = double(step) / std::max(elapsed, 1e-9);
+    std::fprintf(stderr, "\r%5.1f%%  cycle %zu/%zu  %.0f steps/s  ETA %.0f s   ",
+                 100.0 * double(step) / double(total_steps), step / steps_per_cycle, c.cycles, speed,
+                 double(total_steps - step) / std::max(speed, 1e-9));
+    if (step == total_steps) std::fprintf(stderr, "\n");
+  }
+
+  void close() {
+    trace.close();
+    cycles.close();
+    if (!trace || !cycles) throw run_error("writing the trace into " + c.output + " failed");
+  }
+};
+
+/// moduli.json: the athermal elastic moduli B and G (SPEC §3 convention) of the packing after
+/// relaxing it to its energy minimum in double precision.
+template <int D, class Particles>
+void write_moduli(const config& c, const Particles& start, const vec<double, D>& lengths, double k) {
+  namespace gm = granum::minimize;
+  particles<double, D> p;
+  for (std::size_t i = 0; i < start.size(); ++i)
+    p.add(start.positions()[i], double(start.radii()[i]), double(start.masses()[i]), vec<double, D>::Zero(),
+          start.ids()[i]);
+  granum::system sys(contact::linear_spring_dashpot<double>{k, 0.0}, boundary::periodic_box<D>(lengths),
+                     neighbor::verlet_list<D>{});
+  const auto relaxed = gm::minimize(sys, p, gm::trust_region{}, gm::convergence::relative(c.tolerance));
+  if (!relaxed.converged()) throw run_error("--moduli: the packing did not relax: " + relaxed.message);
+  const auto m = gm::elastic_moduli(sys, p);
+  io::json j;
+  j["bulk_modulus_B"] = m.bulk_modulus_B;
+  j["shear_modulus_G"] = m.shear_modulus_G;
+  j["affine_bulk_modulus_B"] = m.affine_bulk_modulus_B;
+  j["affine_shear_modulus_G"] = m.affine_shear_modulus_G;
+  j["dtau_dvolumetric"] = m.dtau_dvolumetric;
+  j["dpressure_dshear"] = m.dpressure_dshear;
+  j["pressure"] = m.pressure;
+  j["deviatoric_stress"] = m.deviatoric_stress;
+  j["contacts"] = m.contacts;
+  j["linear_solves_converged"] = m.converged;
+  j["convention"] = "B = (1/2) dp/d(eps_v), G = (1/2) dtau/dgamma; p = tr(sigma)/D, tau = (sigma_yy - sigma_xx)/2, "
+                    "eps_v = tr(eps), gamma = eps_yy - eps_xx, compression positive, logarithmic strains";
+  j["units"] = D == 2 ? "N/m" : "N/m^2";
+  fs::create_directories(c.output);
+  j.save(c.output + "/moduli.json");
+  if (!c.quiet) std::cerr << "moduli: B = " << m.bulk_modulus_B << ", G = " << m.shear_modulus_G << " ("
+                          << c.output << "/moduli.json)\n";
 }
 
 template <Scalar S, int D>
@@ -261,8 +427,7 @@ int run(const config& c) {
   summary["packing"]["particles"] = p.size();
 
   // 2. the protocol: steps per cycle given, or from the inertial number at the start
-  using protocol = boundary::custom_protocol<D, std::function<vec<double, D>(double)>>;
-  double mean_diameter = 2.0 * p.mean_radius();
+  const double mean_diameter = 2.0 * p.mean_radius();
   double p0 = 0;
   {
     granum::system probe(law, boundary::periodic_box<D>(lengths), neighbor::verlet_list<D>{});
@@ -270,118 +435,65 @@ int run(const config& c) {
     probe.prepare(copy);
     p0 = observe::pressure<D>(observe::stress(probe, copy));
   }
-  std::size_t steps_per_cycle = c.steps_per_cycle;
+  if (c.moduli) write_moduli<D>(c, p, lengths, k);
+  const bool statics = c.solver != "verlet";
+  std::size_t steps_per_cycle = statics ? c.strain_steps_per_cycle : c.steps_per_cycle;
   if (steps_per_cycle == 0) {
     if (!(p0 > 0)) {
       throw invalid_input("the packing has no pressure, so --inertial-number cannot set the shear "
                           "rate; give --steps-per-cycle");
     }
-    const double cycle_time = shear_profile::peak_rate_factor(c.profile, c.amplitude) *
+    const double cycle_time = shear_protocol<D>::peak_rate_factor(c.profile, c.amplitude) *
                               mean_diameter / (c.inertial_number * std::sqrt(p0 / c.density));
     const std::size_t k_samples = c.samples_per_cycle;
     steps_per_cycle = std::max<std::size_t>(
         k_samples, std::size_t(std::ceil(cycle_time / dt / double(k_samples))) * k_samples);
   }
-  const double cycle_time = double(steps_per_cycle) * dt;
-  const shear_profile shape{c.profile, c.amplitude, cycle_time};
-  const vec<double, D> initial = lengths;
-  protocol shear{[shape, initial](double t) {
-    const double lambda = shape.stretch(t);
-    vec<double, D> l = initial;
-    l[0] *= lambda;
-    l[1] /= lambda;  // 3D: plane strain, L_z fixed
-    return l;
-  }};
+  // statics: the protocol's time is a parameter of the box path (one unit per strain step)
+  const double cycle_time = statics ? double(steps_per_cycle) : double(steps_per_cycle) * dt;
+  const shear_protocol<D> shear{lengths, c.profile, c.amplitude, cycle_time};
 
   system_options so;
   so.threads = c.threads;
-  granum::system sys(law, boundary::periodic_box<D, protocol>(shear), neighbor::verlet_list<D>{},
+  granum::system sys(law, boundary::periodic_box<D, shear_protocol<D>>(shear), neighbor::verlet_list<D>{},
                      damping::background_friction<S>(S(c.background_damping)), so);
   io::write_packing(c.output + "/packing_initial.csv", p, sys.boundary());
 
   // 3. observers: trace rows, cycle rows, VTK snapshots, progress
-  const std::size_t every = steps_per_cycle / c.samples_per_cycle;
+  const std::size_t every = statics ? 1 : steps_per_cycle / c.samples_per_cycle;
   const std::size_t total_steps = steps_per_cycle * c.cycles;
-  std::ofstream trace(c.output + "/trace.csv"), cycles(c.output + "/cycles.csv");
-  if (!trace || !cycles) throw run_error("cannot write into " + c.output);
-  trace << "step,time,cycle,gamma," << axis_columns<D>("eps_") << "," << axis_columns<D>("L", "-")
-        << "," << axis_columns<D>("sigma_") << ",sigma_xy,p,tau,tau_over_p," << axis_columns<D>("fabric_")
-        << ",fabric_xy,coordination,ekin,epot,ekin_over_epot,inertial_number\n";
-  cycles << "cycle,step,p,tau,tau_over_p,fabric_anisotropy,coordination,ekin_over_epot\n";
-  auto exact = [](double v) { return io::detail::exact(v); };
-  double max_inertial = 0;
-  std::size_t inertial_exceeded_at = 0;
-  bool inertial_exceeded = false;
-  double balance0 = 0, balance_scale = 0, balance_error = 0;
-  std::vector<std::pair<std::string, double>> snapshots;
-  std::size_t samples = 0;
-  auto wall_last = std::chrono::steady_clock::now();
-  const auto run_start = wall_last;
-
-  auto sample = [&](const auto& s, const auto& q, const step_info& info) {
-    const std::size_t step = info.step;
-    const auto sigma = observe::stress(s, q);
-    const auto fab = observe::fabric(s, q);
-    const auto e = observe::energies(s, q);
-    const double pressure = observe::pressure<D>(sigma);
-    const double tau = observe::deviatoric_stress<D>(sigma);
-    const auto eps = observe::strain(s.boundary());
-    const double gamma = eps[1] - eps[0];
-    const double rate = step == 0 ? 0.0 : observe::deviatoric_strain_rate(s.boundary());
-    const double inertial = step == 0 ? 0.0 : observe::inertial_number(rate, mean_diameter, pressure, c.density);
-    if (step > 0 && inertial > max_inertial) max_inertial = inertial;
-    if (step > 0 && inertial > c.inertial_number && !inertial_exceeded) {
-      inertial_exceeded = true;
-      inertial_exceeded_at = step;
-    }
-    if (step == 0) balance0 = e.balance;
-    balance_scale = std::max({balance_scale, e.kinetic + e.potential,
-                              e.dissipated_dashpot + e.dissipated_background, std::abs(e.work)});
-    balance_error = std::max(balance_error, std::abs(e.balance - balance0));
-    trace << step << ',' << exact(info.time) << ',' << step / steps_per_cycle << ',' << exact(gamma);
-    for (int a = 0; a < D; ++a) trace << ',' << exact(eps[a]);
-    for (int a = 0; a < D; ++a) trace << ',' << exact(s.boundary().lengths()[a]);
-    for (int a = 0; a < D; ++a) trace << ',' << exact(sigma(a, a));
-    trace << ',' << exact(sigma(0, 1)) << ',' << exact(pressure) << ',' << exact(tau) << ','
-          << exact(pressure > 0 ? tau / pressure : 0.0);
-    for (int a = 0; a < D; ++a) trace << ',' << exact(fab.tensor(a, a));
-    trace << ',' << exact(fab.tensor(0, 1)) << ',' << exact(fab.coordination) << ','
-          << exact(e.kinetic) << ',' << exact(e.potential) << ',' << exact(e.ratio) << ','
-          << exact(inertial) << '\n';
-    if (step % steps_per_cycle == 0) {
-      cycles << step / steps_per_cycle << ',' << step << ',' << exact(pressure) << ',' << exact(tau)
-             << ',' << exact(pressure > 0 ? tau / pressure : 0.0) << ',' << exact(fab.anisotropy)
-             << ',' << exact(fab.coordination) << ',' << exact(e.ratio) << '\n';
-    }
-    if (c.vtk_every > 0 && samples % c.vtk_every == 0) {
-      char name[64];
-      std::snprintf(name, sizeof name, "snapshot_%06zu.vtu", snapshots.size());
-      io::write_vtu(c.output + "/" + name, q, s.boundary());
-      snapshots.emplace_back(name, info.time);
-      io::write_pvd(c.output + "/snapshots.pvd", snapshots);
-    }
-    ++samples;
-    const auto now = std::chrono::steady_clock::now();
-    if (!c.quiet && (std::chrono::duration<double>(now - wall_last).count() > 1.0 || step == total_steps)) {
-      wall_last = now;
-      const double elapsed = std::chrono::duration<double>(now - run_start).count();
-      const double speed = double(step) / std::max(elapsed, 1e-9);
-      std::fprintf(stderr, "\r%5.1f%%  cycle %zu/%zu  %.0f steps/s  ETA %.0f s   ",
-                   100.0 * double(step) / double(total_steps), step / steps_per_cycle, c.cycles, speed,
-                   double(total_steps - step) / std::max(speed, 1e-9));
-      if (step == total_steps) std::fprintf(stderr, "\n");
-    }
-  };
-
-  const auto result = integrate_steps(velocity_verlet{}, sys, p, dt, total_steps, granum::every(every, sample));
-  trace.close();
-  cycles.close();
-  for (auto& w : result.warnings) warnings.push_back(w);
-  if (inertial_exceeded) {
-    warnings.push_back(granum::detail::concat("the inertial number exceeded the target ", c.inertial_number,
-                                              " from step ", inertial_exceeded_at, " on (maximum ",
-                                              max_inertial, ")"));
+  recorder<D> rec(c, steps_per_cycle, total_steps, mean_diameter);
+  const auto run_start = std::chrono::steady_clock::now();
+  run_result result;
+  std::size_t iterations = 0, force_evaluations = 0, hessian_vector_products = 0, failed = 0;
+  if (!statics) {
+    auto sample = [&](const auto& s, const auto& q, const step_info& info) {
+      rec.record(s, q, info.step, info.time, false);
+    };
+    result = integrate_steps(velocity_verlet{}, sys, p, dt, total_steps, granum::every(every, sample));
+  } else {
+    namespace gm = granum::minimize;
+    const auto solver = gm::make_minimizer(c.solver);
+    const auto aqs = gm::aqs(sys, p, steps_per_cycle, c.cycles, solver, gm::convergence::relative(c.tolerance),
+                             [&](const auto& s, const auto& q, std::size_t step, const gm::minimize_result&) {
+                               rec.record(s, q, step, 0.0, true);
+                             });
+    result.status = aqs.status;
+    result.message = aqs.message;
+    result.steps = aqs.steps;
+    iterations = aqs.iterations;
+    force_evaluations = aqs.force_evaluations;
+    hessian_vector_products = aqs.hessian_vector_products;
+    failed = aqs.failed_steps;
   }
+  rec.close();
+  for (auto& w : result.warnings) warnings.push_back(w);
+  if (rec.inertial_exceeded) {
+    warnings.push_back(granum::detail::concat("the inertial number exceeded the target ", c.inertial_number,
+                                              " from step ", rec.inertial_exceeded_at, " on (maximum ",
+                                              rec.max_inertial, ")"));
+  }
+  if (failed > 0) warnings.push_back(granum::detail::concat(failed, " strain steps did not converge"));
   io::write_packing(c.output + "/packing_final.csv", p, sys.boundary());
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   const double shear_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
@@ -390,15 +502,22 @@ int run(const config& c) {
   auto& params = summary["parameters"];
   params["dimension"] = D;
   params["precision"] = std::string(sizeof(S) == 4 ? "float" : "double");
+  params["solver"] = c.solver;
   params["particles"] = p.size();
   params["packing_fraction_target"] = c.phi;
   params["cycles"] = c.cycles;
   params["amplitude"] = c.amplitude;
   params["profile"] = c.profile;
   params["peak_gamma"] = c.profile == "one-sided" ? 2 * std::log1p(2 * c.amplitude) : 2 * std::log1p(c.amplitude);
-  params["steps_per_cycle"] = steps_per_cycle;
-  params["inertial_number_target"] = c.inertial_number;
-  params["time_step"] = dt;
+  params[statics ? "strain_steps_per_cycle" : "steps_per_cycle"] = steps_per_cycle;
+  if (statics) {
+    params["tolerance"] = c.tolerance;
+    params["convergence"] = "max particle force <= tolerance x mean contact force";
+  } else {
+    params["inertial_number_target"] = c.inertial_number;
+    params["time_step"] = dt;
+    params["samples_per_cycle"] = c.samples_per_cycle;
+  }
   params["seed"] = c.seed;
   params["threads"] = c.threads;
   params["size_distribution"] = std::string(c.sizes == prepare::size_distribution::uniform ? "uniform"
@@ -412,7 +531,6 @@ int run(const config& c) {
   params["background_damping"] = c.background_damping;
   params["dashpot_velocity"] = "full";
   params["background_friction_frame"] = "affine";
-  params["samples_per_cycle"] = c.samples_per_cycle;
   params["relaxation_threshold"] = c.relaxation_threshold;
   params["input"] = c.input;
   summary["status"] = std::string(to_string(result.status));
@@ -423,9 +541,17 @@ int run(const config& c) {
   summary["shear_wall_time_seconds"] = shear_wall;
   summary["particle_steps_per_second"] = double(result.steps) * double(p.size()) / shear_wall;
   summary["initial_pressure"] = p0;
-  summary["max_inertial_number"] = max_inertial;
-  summary["energy_balance_error"] = balance_scale > 0 ? balance_error / balance_scale : 0.0;
-  summary["energy_balance_error_joule"] = balance_error;
+  if (statics) {
+    summary["iterations"] = iterations;
+    summary["force_evaluations"] = force_evaluations;
+    summary["hessian_vector_products"] = hessian_vector_products;
+    summary["failed_strain_steps"] = failed;
+    summary["seconds_per_strain_step"] = shear_wall / double(std::max<std::size_t>(1, result.steps));
+  } else {
+    summary["max_inertial_number"] = rec.max_inertial;
+    summary["energy_balance_error"] = rec.balance_scale > 0 ? rec.balance_error / rec.balance_scale : 0.0;
+    summary["energy_balance_error_joule"] = rec.balance_error;
+  }
   summary["neighbor_list_builds"] = sys.search().rebuild_count();
   summary["warnings"] = warnings;
   summary.save(c.output + "/summary.json");
@@ -437,9 +563,11 @@ int run(const config& c) {
     return 2;
   }
   if (!c.quiet) {
-    std::cerr << "done: " << result.steps << " steps of " << p.size() << " particles in " << shear_wall
-              << " s (" << double(result.steps) * double(p.size()) / shear_wall / 1e6
-              << " M particle-steps/s); outputs in " << c.output << "\n";
+    std::cerr << "done: " << result.steps << (statics ? " strain steps" : " steps") << " of " << p.size()
+              << " particles in " << shear_wall << " s";
+    if (!statics) std::cerr << " (" << double(result.steps) * double(p.size()) / shear_wall / 1e6 << " M particle-steps/s)";
+    else std::cerr << " (" << iterations << " iterations, " << force_evaluations << " force evaluations)";
+    std::cerr << "; outputs in " << c.output << "\n";
   }
   if (c.plots) {
     const std::string script = std::string(GRANUM_SOURCE_DIR) + "/scripts/plot_cyclic_pure_shear.py";

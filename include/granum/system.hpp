@@ -152,6 +152,10 @@ class system {
     search_.update(p, box_);
   }
 
+  /// Rebuilds the neighbour list if the particles moved too far since it was built (it may
+  /// reorder them; p.ids() keeps their identity).
+  void update_neighbors(particles_type& p) { search_.update(p, box_); }
+
   /// F(x, v) into p.forces(); with energy tracking, the flows of this evaluation.
   void compute_forces(particles_type& p) {
     const bool full = !remaps_positions || options_.dashpot == dashpot_velocity::full;

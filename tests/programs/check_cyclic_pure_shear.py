@@ -113,6 +113,22 @@ def main():
             "--samples-per-cycle", "40", "--output", again, "--quiet", "--no-plots", "--threads", "1")
     check(r.returncode == 0 and len(rows(os.path.join(again, "trace.csv"))) == 41, "runs from --input")
 
+    # the quasi-static path: a static solver, one row per strain step, and the moduli
+    static = os.path.join(scratch, "static")
+    r = run(program, "--particles", "150", "--cycles", "2", "--solver", "fire2",
+            "--strain-steps-per-cycle", "20", "--moduli", "--output", static, "--quiet", "--no-plots",
+            "--threads", "1")
+    check(r.returncode == 0, f"static run exits 0 ({r.stderr.strip()[-200:]})")
+    static_trace = rows(os.path.join(static, "trace.csv"))
+    check(len(static_trace) == 2 * 20 + 1, "static trace: initial state + one row per strain step")
+    check(all(float(t["time"]) == 0 and float(t["ekin"]) == 0 and float(t["inertial_number"]) == 0
+              for t in static_trace), "static trace: time, ekin and inertial number are 0")
+    static_summary = json.load(open(os.path.join(static, "summary.json")))
+    check(static_summary["force_evaluations"] > 0 and "iterations" in static_summary,
+          "static summary has iterations and evaluations")
+    moduli = json.load(open(os.path.join(static, "moduli.json")))
+    check(moduli["bulk_modulus_B"] > moduli["shear_modulus_G"] > 0, "moduli.json: B > G > 0")
+
     # bad flags and bad files: non-zero, a message, nothing written
     bad_file = os.path.join(scratch, "bad.csv")
     with open(bad_file, "w") as f:
@@ -121,7 +137,9 @@ def main():
                          (["--profile", "zigzag"], "--profile"), (["--bogus"], "unknown flag"),
                          (["--steps-per-cycle", "1001"], "multiple"),
                          (["--input", bad_file], "bad.csv:4"),
-                         (["--dt", "1e-3"], "stability limit")):
+                         (["--dt", "1e-3"], "stability limit"),
+                         (["--solver", "newton"], "--solver"),
+                         (["--solver", "cg", "--precision", "float"], "double")):
         target = os.path.join(scratch, "refused")
         shutil.rmtree(target, ignore_errors=True)
         r = run(program, *args, "--particles" if "--particles" not in args else "--quiet",

@@ -75,6 +75,9 @@ class periodic_box {
     time_ = t;
   }
 
+  /// Stops the box: its strain rate is zero until the next move (statics, after an affine step).
+  void hold() noexcept { strain_rate_.setZero(); }
+
   /// The periodic image of r closest to the origin (component-wise minimum image).
   lengths_type minimum_image(lengths_type r) const noexcept {
     for (int a = 0; a < D; ++a) r[a] -= lengths_[a] * std::nearbyint(r[a] / lengths_[a]);

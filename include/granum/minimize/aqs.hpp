@@ -7,10 +7,9 @@
 //
 // Protocol time is only a parameter of the box path here: step k of a run starting at t₀ puts
 // the box at t₀ + k T/K, T the protocol's period (one cycle; for linear_ramp, its duration).
-// Statics have no rate: during the run the law's dashpot coefficient (normal_damping) is held at
-// zero, so that observers that read contact forces (stress) see the conservative forces only,
-// although the box reports the rate of its last move; it is restored when aqs returns.
-// Velocities are zero and p.forces() holds the conservative forces after every step.
+// Statics have no rate: after each affine step the box is held (zero strain rate) and the
+// velocities are zero, so observers that read contact forces (stress) see the conservative
+// forces only. p.forces() holds the conservative forces after every step.
 //
 // The observer is obs(const System&, const Particles&, std::size_t step, const minimize_result&)
 // returning void or observer_action (stop ends the run). A step that does not converge is
@@ -46,27 +45,6 @@ struct aqs_result {
 
 namespace detail {
 
-/// Holds a law's dashpot at zero while it lives (laws without normal_damping: nothing).
-template <class Law>
-class statics_guard {
- public:
-  explicit statics_guard(Law& law) : law_(law) {
-    if constexpr (requires { law.normal_damping; }) {
-      saved_ = law.normal_damping;
-      law.normal_damping = 0;
-    }
-  }
-  ~statics_guard() {
-    if constexpr (requires { law_.normal_damping; }) law_.normal_damping = saved_;
-  }
-  statics_guard(const statics_guard&) = delete;
-  statics_guard& operator=(const statics_guard&) = delete;
-
- private:
-  Law& law_;
-  typename Law::scalar_type saved_{};
-};
-
 template <class Obs, class System, class Particles>
 observer_action call_aqs_observer(Obs& obs, const System& sys, const Particles& p, std::size_t step,
                                   const minimize_result& r) {
@@ -95,16 +73,16 @@ aqs_result aqs(System& sys, typename System::particles_type& p, std::size_t stra
   if (strain_steps_per_cycle == 0) throw invalid_input("aqs needs at least one strain step per cycle");
   const double period = sys.boundary().protocol().period();
   require_positive("protocol period", period);
-  detail::statics_guard<typename System::law_type> guard(sys.law());
   aqs_result out;
   const double t0 = sys.boundary().time();
   const std::size_t total = strain_steps_per_cycle * cycles;
   for (std::size_t k = 0; k <= total; ++k) {
     if (k > 0) {
       const double t = t0 + period * double(k) / double(strain_steps_per_cycle);
-      for (auto& v : p.velocities()) v.setZero();
       sys.advance_to(t, p);
     }
+    for (auto& v : p.velocities()) v.setZero();
+    sys.boundary().hold();
     const minimize_result r = minimize(sys, p, solver, criteria);
     out.steps = k;
     out.iterations += r.iterations;

@@ -326,7 +326,7 @@ class landscape {
 
   void refresh() {
     const std::size_t builds = search_builds();
-    sys_.advance_to(sys_.boundary().time(), p_);  // same time: only the search is updated
+    sys_.update_neighbors(p_);
     if (builds == std::size_t(-1) || search_builds() != builds) follow_reorder();
   }
 

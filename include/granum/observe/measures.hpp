@@ -46,7 +46,7 @@ template <class Box>
 vec<double, Box::dimension> strain(const Box& box) {
   vec<double, Box::dimension> e;
   for (int a = 0; a < Box::dimension; ++a)
-    e[a] = -std::log(box.lengths()[a] / box.initial_lengths()[a]);
+    e[a] = 0.0 - std::log(box.lengths()[a] / box.initial_lengths()[a]);  // no −0 at the start
   return e;
 }
 /// γ = ε_yy − ε_xx.
