@@ -53,7 +53,7 @@ struct energy_flows {
   double dashpot = 0;     ///< dissipated by the dashpots
   double background = 0;  ///< dissipated by background friction
   double box = 0;         ///< work rate of the box on the particles
-  double max_relative_overlap = 0;  ///< max δ/(r_i + r_j) over the contacts
+  bool excessive_overlap = false;  ///< some δ/(r_i + r_j) exceeded system::divergence_overlap
 };
 
 /// Time integrals of the flows since the start [J].
@@ -92,6 +92,8 @@ class system {
   using particles_type = particles<scalar_type, dimension>;
   using vector_type = vec<scalar_type, dimension>;
   static constexpr bool remaps_positions = Boundary::drive_type::remaps_positions;
+  /// Overlap fraction δ/(r_i + r_j) at which a run counts as diverged.
+  static constexpr double divergence_overlap = 0.5;
 
   system(Law law, Boundary boundary, Search search = {}, Damping damping = {},
          system_options options = {})
@@ -176,6 +178,15 @@ class system {
   const energy_ledger& ledger() const noexcept { return ledger_; }
   void reset_ledger() noexcept { ledger_ = {}; }
   const energy_flows& flows() const noexcept { return flows_; }
+
+  /// The largest δ/(r_i + r_j) over the contacts.
+  double max_relative_overlap(const particles_type& p) const {
+    double worst = 0;
+    for_each_contact(p, [&](const contact_view<dimension>& c) {
+      worst = std::max(worst, c.overlap / (c.overlap + c.distance));
+    });
+    return worst;
+  }
 
   /// E_pot = Σ_c φ(δ_c).
   double potential_energy(const particles_type& p) const
@@ -286,7 +297,8 @@ class system {
     const vec<double, D> l = box_.lengths();
     const vec<S, D> rate = box_.strain_rate().template cast<S>();
     const vec<S, D> length_rate = box_.length_rate().template cast<S>();
-    double dashpot = 0, box_power = 0, max_overlap = 0;
+    double dashpot = 0, box_power = 0;
+    bool excessive = false;
     search_.for_each_pair(part, parts, p, box_, [&](std::uint32_t i, std::uint32_t j,
                                                      const neighbor::image_shift<D>& m) {
       vec<double, D> rd = x[i] - x[j];
@@ -320,12 +332,12 @@ class system {
         const S elastic = law_.elastic_force(c);
         dashpot += double((f - elastic) * c.overlap_rate);
         box_power -= double((DashpotFull ? f : elastic) * un);
-        max_overlap = std::max(max_overlap, double(c.overlap / sum));
+        excessive |= c.overlap > S(divergence_overlap) * sum;
       }
     });
     flows.dashpot += dashpot;
     flows.box += box_power;
-    flows.max_relative_overlap = std::max(flows.max_relative_overlap, max_overlap);
+    flows.excessive_overlap = flows.excessive_overlap || excessive;
   }
 
   template <bool Track, bool DashpotFull>
@@ -360,7 +372,7 @@ class system {
       for (const auto& f : thread_flows_) {
         flows.dashpot += f.dashpot;
         flows.box += f.box;
-        flows.max_relative_overlap = std::max(flows.max_relative_overlap, f.max_relative_overlap);
+        flows.excessive_overlap = flows.excessive_overlap || f.excessive_overlap;
       }
 #endif
     }

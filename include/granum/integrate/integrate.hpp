@@ -57,9 +57,6 @@ auto stop_when(Pred pred) {
   };
 }
 
-/// Overlap fraction δ/(r_i + r_j) above which a run is declared diverged.
-inline constexpr double divergence_overlap = 0.5;
-
 /// Runs `steps` steps of size dt from the system's current time.
 template <class Stepper, class System, class Particles, class... Observers>
 run_result integrate_steps(const Stepper& stepper, System& sys, Particles& p, double dt,
@@ -92,11 +89,11 @@ run_result integrate_steps(const Stepper& stepper, System& sys, Particles& p, do
                                       " s): the kinetic energy is not finite");
       return result;
     }
-    if (sys.options().track_energy && sys.flows().max_relative_overlap > divergence_overlap) {
+    if (sys.options().track_energy && sys.flows().excessive_overlap) {
       result.status = run_status::diverged;
       result.message = detail::concat(
           "the run went unstable at step ", n + 1, " (t = ", t_next, " s): an overlap reached ",
-          sys.flows().max_relative_overlap, " of the contact distance");
+          sys.max_relative_overlap(p), " of the contact distance (limit ", System::divergence_overlap, ")");
       return result;
     }
     if (observe(n + 1, t_next)) {
