@@ -61,7 +61,8 @@ if(PROJECT_IS_TOP_LEVEL)
     set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
   endif()
   add_library(granum_warnings INTERFACE)
-  target_compile_options(granum_warnings INTERFACE -Wall -Wextra -Wpedantic)
+  target_compile_options(granum_warnings INTERFACE -Wall -Wextra -Wpedantic
+    $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-restrict>)  # GCC 12 false positives in std::string
   if(GRANUM_BUILD_EXAMPLES)
     add_subdirectory(examples)
   endif()

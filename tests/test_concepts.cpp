@@ -2,6 +2,7 @@
 #include <doctest/doctest.h>
 
 #include <granum/granum.hpp>
+#include <granum/concepts/system.hpp>
 
 namespace {
 using namespace granum;
@@ -44,6 +45,16 @@ struct force_only_law {
   double elastic_force(const contact::normal_contact<double>& c) const { return c.overlap; }
 };
 static_assert(ContactLaw<force_only_law> && !ConservativeContactLaw<force_only_law>);
+
+// Systems: the linear and Hertz laws give Hessian systems, a force-only law only a force system.
+template <class Law>
+using system_of = granum::system<Law, boundary::periodic_box<2>, neighbor::verlet_list<2>,
+                                 damping::background_friction<typename Law::scalar_type>>;
+static_assert(HessianSystem<system_of<contact::linear_spring_dashpot<double>>>);
+static_assert(HessianSystem<system_of<contact::hertz<float>>>);
+static_assert(ForceSystem<system_of<force_only_law>> && !EnergySystem<system_of<force_only_law>>);
+static_assert(Stepper<velocity_verlet, system_of<contact::linear_spring_dashpot<double>>>);
+static_assert(ForceSystem<granum::system<contact::hertz<double>, boundary::periodic_box<3>, neighbor::all_pairs>>);
 
 // Frictionless particles carry no rotation: the storage is exactly translational.
 template <class P>

@@ -7,6 +7,8 @@
 #include "granum/boundary/protocols.hpp"
 #include "granum/concepts/boundary.hpp"
 #include "granum/concepts/contact_law.hpp"
+#include "granum/concepts/stepper.hpp"
+#include "granum/concepts/system.hpp"
 #include "granum/contact/collision.hpp"
 #include "granum/contact/hertz.hpp"
 #include "granum/contact/linear_spring_dashpot.hpp"

@@ -13,6 +13,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "granum/concepts/stepper.hpp"
 #include "granum/core/error.hpp"
 #include "granum/core/run_result.hpp"
 #include "granum/integrate/time_step.hpp"
@@ -58,9 +59,10 @@ auto stop_when(Pred pred) {
 }
 
 /// Runs `steps` steps of size dt from the system's current time.
-template <class Stepper, class System, class Particles, class... Observers>
-run_result integrate_steps(const Stepper& stepper, System& sys, Particles& p, double dt,
-                           std::size_t steps, Observers&&... observers) {
+template <class St, ForceSystem System, class... Observers>
+  requires Stepper<St, System> && (Observer<std::remove_cvref_t<Observers>, System> && ...)
+run_result integrate_steps(const St& stepper, System& sys, typename System::particles_type& p,
+                           double dt, std::size_t steps, Observers&&... observers) {
   run_result result;
   result.warnings = check_time_step(sys.law(), p, dt);
   sys.prepare(p);

@@ -1,9 +1,11 @@
 #pragma once
 // Pieces the minimisers share: vector algebra on fields, the convergence test, the acceptance
-// rule near round-off, and the result bookkeeping.
+// rule near round-off, the capped quadratic-model step with Armijo backtracking, and the result
+// bookkeeping (the start of a run, the end of an iteration, the closing of the result).
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 #include <string>
 
@@ -57,6 +59,75 @@ void close(minimize_result& r, const Landscape& l, run_status status, std::strin
   r.message = std::move(message);
   r.force_evaluations = l.force_evaluations();
   r.hessian_vector_products = l.hessian_vector_products();
+}
+
+/// converged(), and when it holds r closed as converged.
+template <class Landscape>
+bool converged_and_closed(const Landscape& l, const convergence& c, double previous_energy,
+                          minimize_result& r) {
+  if (!converged(l, c, previous_energy, r)) return false;
+  close(r, l, run_status::converged);
+  return true;
+}
+
+/// The result of a run of solver, after validating the criteria.
+inline minimize_result start_result(const char* solver, const convergence& c) {
+  c.validate();
+  minimize_result r;
+  r.solver = solver;
+  return r;
+}
+
+/// The start of every run: evaluates the starting state; true (r closed as converged) when it
+/// already meets the criterion.
+template <class Landscape>
+bool converged_at_start(Landscape& l, const convergence& c, minimize_result& r) {
+  l.evaluate();
+  return converged_and_closed(l, c, std::numeric_limits<double>::quiet_NaN(), r);
+}
+
+/// The end of an outer iteration it: l.iteration_done(it), then converged_and_closed().
+template <class Landscape>
+bool converged_after(Landscape& l, std::size_t it, const convergence& c, double previous_energy,
+                     minimize_result& r) {
+  l.iteration_done(it);
+  return converged_and_closed(l, c, previous_energy, r);
+}
+
+/// Armijo's sufficient-decrease constant c₁ of the line searches.
+inline constexpr double armijo_c1 = 1e-4;
+
+/// The step α = slope/curvature that minimises the quadratic model along a direction (slope =
+/// −dE/dα and curvature = d²E/dα² at α = 0), or cap where the curvature is not positive; never
+/// above cap (the step at which the fastest particle moves max_move).
+inline double capped_model_step(double slope, double curvature, double cap) {
+  return std::min(curvature > 0 ? slope / curvature : cap, cap);
+}
+
+/// Armijo backtracking along s from the step alpha (slope = −dE/dα at α = 0): trials x + αs and
+/// halves α until E falls by c₁ α slope (energy_change, so by the trapezoid rule once the
+/// difference is round-off), at most max_halvings times. True with the step taken and alpha the
+/// accepted step; false with the state back at x.
+template <class Landscape, int D>
+bool armijo_backtrack(Landscape& l, const field<D>& s, double slope, double& alpha,
+                      std::size_t max_halvings) {
+  for (std::size_t h = 0; h <= max_halvings; ++h) {
+    l.trial(s, alpha);
+    if (energy_change(l, s, alpha) <= -armijo_c1 * alpha * slope) return true;
+    l.reject(s, alpha);
+    alpha *= 0.5;
+  }
+  return false;
+}
+
+/// Closes r as not converged after a line search without descent, with the residual of the
+/// current state: "<solver><what><max_halvings> halvings (residual …)".
+template <class Landscape>
+void close_without_descent(minimize_result& r, const Landscape& l, const convergence& c,
+                           double previous_energy, const char* what, std::size_t max_halvings) {
+  converged(l, c, previous_energy, r);
+  close(r, l, run_status::not_converged,
+        granum::detail::concat(r.solver, what, max_halvings, " halvings (residual ", r.residual, ")"));
 }
 
 template <class Landscape>

@@ -89,17 +89,11 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
                          const char* name) {
   constexpr int D = Landscape::dimension;
   par.validate();
-  c.validate();
+  minimize_result r = start_result(name, c);
   require_energy_for(l, c, name);
-  minimize_result r;
-  r.solver = name;
   const Eigen::Index n = Eigen::Index(l.size());
-  l.evaluate();
+  if (converged_at_start(l, c, r)) return r;
   double previous_energy = std::numeric_limits<double>::quiet_NaN();
-  if (converged(l, c, previous_energy, r)) {
-    close(r, l, run_status::converged);
-    return r;
-  }
   Eigen::VectorXd inverse_mass = l.inverse_masses();
   if (par.masses == fire_masses::uniform) inverse_mass.setOnes();
   double dt0 = par.time_step;
@@ -172,11 +166,7 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
       close(r, l, run_status::diverged, granum::detail::concat(name, ": the forces became non-finite"));
       return r;
     }
-    l.iteration_done(it);
-    if (converged(l, c, previous_energy, r)) {
-      close(r, l, run_status::converged);
-      return r;
-    }
+    if (converged_after(l, it, c, previous_energy, r)) return r;
     previous_energy = l.energy();
   }
   close(r, l, run_status::not_converged, limit_message(name, r.iterations, r.residual, c.tolerance));
@@ -185,28 +175,34 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
 
 }  // namespace detail
 
-/// FIRE (Bitzek et al. 2006).
-struct fire {
+namespace detail {
+/// The published FIRE variants: the minimiser's name and its default parameters.
+struct fire_bitzek2006 {
   static constexpr const char* name = "fire";
-  static constexpr requirement needs = requirement::forces;
-  fire_parameters parameters = fire_parameters::bitzek2006();
-
-  template <ForceSystem System>
-  minimize_result run(landscape<System>& l, const convergence& c) const {
-    return detail::run_fire(parameters, l, c, name);
-  }
+  static fire_parameters defaults() { return fire_parameters::bitzek2006(); }
 };
-
-/// FIRE 2.0 (Guénolé et al. 2020).
-struct fire2 {
+struct fire_guenole2020 {
   static constexpr const char* name = "fire2";
+  static fire_parameters defaults() { return fire_parameters::guenole2020(); }
+};
+}  // namespace detail
+
+/// A FIRE minimiser starting from the defaults of Variant; every parameter can be changed.
+template <class Variant>
+struct basic_fire {
+  static constexpr const char* name = Variant::name;
   static constexpr requirement needs = requirement::forces;
-  fire_parameters parameters = fire_parameters::guenole2020();
+  fire_parameters parameters = Variant::defaults();
 
   template <ForceSystem System>
   minimize_result run(landscape<System>& l, const convergence& c) const {
     return detail::run_fire(parameters, l, c, name);
   }
 };
+
+/// FIRE (Bitzek et al. 2006).
+using fire = basic_fire<detail::fire_bitzek2006>;
+/// FIRE 2.0 (Guénolé et al. 2020).
+using fire2 = basic_fire<detail::fire_guenole2020>;
 
 }  // namespace granum::minimize

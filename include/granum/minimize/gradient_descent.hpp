@@ -31,52 +31,26 @@ struct gradient_descent {
   minimize_result run(landscape<System>& l, const convergence& c) const {
     constexpr int D = System::dimension;
     using namespace detail;
-    c.validate();
+    minimize_result r = start_result(name, c);
     require_positive("gradient descent max move fraction", parameters.max_move_fraction);
-    minimize_result r;
-    r.solver = name;
     const Eigen::Index n = Eigen::Index(l.size());
     const double max_move = parameters.max_move_fraction * l.min_radius();
     field<D> step(D, n), hr(D, n);
-    l.evaluate();
+    if (converged_at_start(l, c, r)) return r;
     double previous_energy = std::numeric_limits<double>::quiet_NaN();
-    if (converged(l, c, previous_energy, r)) {
-      close(r, l, run_status::converged);
-      return r;
-    }
     for (std::size_t it = 1; it <= c.max_iterations; ++it) {
       step = l.force();
       l.hessian_vector(step, hr);
-      const double rr = step.squaredNorm();
-      const double curvature = dot(step, hr);
-      const double largest = max_norm(step);
-      double alpha = curvature > 0 ? rr / curvature : max_move / largest;
-      alpha = std::min(alpha, max_move / largest);
+      const double rr = step.squaredNorm();  // the slope −dE/dα along r
+      double alpha = capped_model_step(rr, dot(step, hr), max_move / max_norm(step));
       const double e_old = l.energy();
-      bool accepted = false;
-      for (std::size_t h = 0; h <= parameters.max_halvings; ++h) {
-        l.trial(step, alpha);
-        // Armijo with c₁ = 1e-4 on the slope −rᵀr
-        if (energy_change(l, step, alpha) <= -1e-4 * alpha * rr) {
-          accepted = true;
-          break;
-        }
-        l.reject(step, alpha);
-        alpha *= 0.5;
-      }
       r.iterations = it;
-      if (!accepted) {
-        converged(l, c, previous_energy, r);
-        close(r, l, run_status::not_converged,
-              granum::detail::concat(name, ": no descent along the force after ",
-                                     parameters.max_halvings, " halvings (residual ", r.residual, ")"));
+      if (!armijo_backtrack(l, step, rr, alpha, parameters.max_halvings)) {
+        close_without_descent(r, l, c, previous_energy, ": no descent along the force after ",
+                              parameters.max_halvings);
         return r;
       }
-      l.iteration_done(it);
-      if (converged(l, c, e_old, r)) {
-        close(r, l, run_status::converged);
-        return r;
-      }
+      if (converged_after(l, it, c, e_old, r)) return r;
       previous_energy = e_old;
     }
     close(r, l, run_status::not_converged, limit_message(name, r.iterations, r.residual, c.tolerance));

@@ -52,18 +52,12 @@ struct lbfgs {
   minimize_result run(landscape<System>& l, const convergence& c) const {
     constexpr int D = System::dimension;
     using namespace detail;
-    c.validate();
-    minimize_result r;
-    r.solver = name;
+    minimize_result r = start_result(name, c);
     const Eigen::Index n = Eigen::Index(l.size());
     const Eigen::Index size = D * n;
     const double unit = parameters.max_move_fraction * l.min_radius();
-    l.evaluate();
-    double previous_energy = std::numeric_limits<double>::quiet_NaN();
-    if (converged(l, c, previous_energy, r)) {
-      close(r, l, run_status::converged);
-      return r;
-    }
+    if (converged_at_start(l, c, r)) return r;
+    const double previous_energy = std::numeric_limits<double>::quiet_NaN();
     struct done {};  // thrown from the objective when granum's criterion holds
     field<D> delta(D, n), anchor_force(D, n);
     Eigen::VectorXd applied(size);

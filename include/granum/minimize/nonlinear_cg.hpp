@@ -35,19 +35,13 @@ struct nonlinear_cg {
   minimize_result run(landscape<System>& l, const convergence& c) const {
     constexpr int D = System::dimension;
     using namespace detail;
-    c.validate();
+    minimize_result r = start_result(name, c);
     require_positive("CG max move fraction", parameters.max_move_fraction);
-    minimize_result r;
-    r.solver = name;
     const Eigen::Index n = Eigen::Index(l.size());
     const double max_move = parameters.max_move_fraction * l.min_radius();
     field<D> d(D, n), hd(D, n), previous_force(D, n);
-    l.evaluate();
+    if (converged_at_start(l, c, r)) return r;
     double previous_energy = std::numeric_limits<double>::quiet_NaN();
-    if (converged(l, c, previous_energy, r)) {
-      close(r, l, run_status::converged);
-      return r;
-    }
     d = l.force();
     double last_alpha = 0;
     for (std::size_t it = 1; it <= c.max_iterations; ++it) {
@@ -56,48 +50,29 @@ struct nonlinear_cg {
         d = l.force();
         slope = d.squaredNorm();
       }
-      const double largest = max_norm(d);
-      const double cap = max_move / largest;
+      const double cap = max_move / max_norm(d);
       double alpha = cap;
       if constexpr (landscape<System>::has_hessian) {
         l.hessian_vector(d, hd);
-        const double curvature = dot(d, hd);
-        if (curvature > 0) alpha = slope / curvature;
+        alpha = capped_model_step(slope, dot(d, hd), cap);
       } else {
         // secant on the directional derivative between α = 0 and a probe
         const double probe = last_alpha > 0 ? std::min(last_alpha, cap) : 1e-3 * cap;
         l.trial(d, probe);
         const double slope_probe = dot(l.force(), d);
         l.reject(d, probe);
-        if (slope - slope_probe > 0) alpha = probe * slope / (slope - slope_probe);
+        if (slope - slope_probe > 0) alpha = std::min(probe * slope / (slope - slope_probe), cap);
       }
-      alpha = std::min(alpha, cap);
       const double e_old = l.energy();
       previous_force = l.force();
-      bool accepted = false;
-      for (std::size_t h = 0; h <= parameters.max_halvings; ++h) {
-        l.trial(d, alpha);
-        if (energy_change(l, d, alpha) <= -1e-4 * alpha * slope) {
-          accepted = true;
-          break;
-        }
-        l.reject(d, alpha);
-        alpha *= 0.5;
-      }
       r.iterations = it;
-      if (!accepted) {
-        converged(l, c, previous_energy, r);
-        close(r, l, run_status::not_converged,
-              granum::detail::concat(name, ": the line search found no descent after ",
-                                     parameters.max_halvings, " halvings (residual ", r.residual, ")"));
+      if (!armijo_backtrack(l, d, slope, alpha, parameters.max_halvings)) {
+        close_without_descent(r, l, c, previous_energy, ": the line search found no descent after ",
+                              parameters.max_halvings);
         return r;
       }
       last_alpha = alpha;
-      l.iteration_done(it);
-      if (converged(l, c, e_old, r)) {
-        close(r, l, run_status::converged);
-        return r;
-      }
+      if (converged_after(l, it, c, e_old, r)) return r;
       previous_energy = e_old;
       const field<D>& f = l.force();
       const double ff = f.squaredNorm();

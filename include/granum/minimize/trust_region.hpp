@@ -139,11 +139,9 @@ struct trust_region {
   minimize_result run(landscape<System>& l, const convergence& c) const {
     constexpr int D = System::dimension;
     using namespace detail;
-    c.validate();
+    minimize_result r = start_result(name, c);
     const auto& par = parameters;
     require_positive("trust region max radius fraction", par.max_radius_fraction);
-    minimize_result r;
-    r.solver = name;
     const Eigen::Index n = Eigen::Index(l.size());
     const double max_radius = par.max_radius > 0 ? par.max_radius : par.max_radius_fraction * l.min_radius();
     const bool seed = par.rules == trust_region_rules::seed;
@@ -152,12 +150,8 @@ struct trust_region {
     field<D> g(D, n), s(D, n);
     steihaug_workspace<D> work;
     auto hvp = [&](const field<D>& v, field<D>& out) { l.hessian_vector(v, out); };
-    l.evaluate();
+    if (converged_at_start(l, c, r)) return r;
     double previous_energy = std::numeric_limits<double>::quiet_NaN();
-    if (converged(l, c, previous_energy, r)) {
-      close(r, l, run_status::converged);
-      return r;
-    }
     for (std::size_t it = 1; it <= c.max_iterations; ++it) {
       g = -l.force();
       const double gnorm = l.force_norm();
@@ -182,11 +176,7 @@ struct trust_region {
       } else if (q >= 0.75 && (seed || at_boundary)) {
         radius = std::min(2 * radius, max_radius);
       }
-      l.iteration_done(it);
-      if (converged(l, c, previous_energy, r)) {
-        close(r, l, run_status::converged);
-        return r;
-      }
+      if (converged_after(l, it, c, previous_energy, r)) return r;
       if (l.energy() != e_old) previous_energy = e_old;
       if (radius < par.min_radius_fraction * max_radius) {
         close(r, l, run_status::not_converged,
