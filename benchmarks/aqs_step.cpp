@@ -44,23 +44,27 @@ scene random_scene(std::size_t n, double phi, std::uint64_t seed) {
   const double side = std::sqrt(solid / phi);
   scene s;
   s.lengths = vec<double, 2>::Constant(side);
-  for (std::size_t i = 0; i < n; ++i) s.p.add_with_density(vec<double, 2>(side * u(rng), side * u(rng)), radius[i], 20.0);
+  for (std::size_t i = 0; i < n; ++i)
+    s.p.add_with_density(vec<double, 2>(side * u(rng), side * u(rng)), radius[i], 20.0);
   return s;
 }
 
 using protocol = boundary::pure_shear<2, boundary::linear_ramp>;
 auto make_system(const vec<double, 2>& lengths, double amplitude) {
-  return granum::system(contact::linear_spring_dashpot<double>(1e4, 0.2938),
-                        boundary::periodic_box<2, protocol>(protocol(lengths, boundary::linear_ramp{amplitude, 1.0})),
-                        neighbor::verlet_list<2>{}, granum::damping::no_background_friction{},
-                        system_options{dashpot_velocity::full, false, 1});
+  return granum::system(
+      contact::linear_spring_dashpot<double>(1e4, 0.2938),
+      boundary::periodic_box<2, protocol>(protocol(lengths, boundary::linear_ramp{amplitude, 1.0})),
+      neighbor::verlet_list<2>{}, granum::damping::no_background_friction{},
+      system_options{dashpot_velocity::full, false, 1});
 }
 
 void write_lammps(const std::string& dir, const particles<double, 2>& p, const vec<double, 2>& l) {
   std::ofstream out(dir + "/packing.data");
   out.precision(17);
-  out << "granum relaxed packing, " << p.size() << " disks\n\n" << p.size() << " atoms\n1 atom types\n\n";
-  out << "0 " << l[0] << " xlo xhi\n0 " << l[1] << " ylo yhi\n-0.05 0.05 zlo zhi\n\nAtoms # sphere\n\n";
+  out << "granum relaxed packing, " << p.size() << " disks\n\n"
+      << p.size() << " atoms\n1 atom types\n\n";
+  out << "0 " << l[0] << " xlo xhi\n0 " << l[1]
+      << " ylo yhi\n-0.05 0.05 zlo zhi\n\nAtoms # sphere\n\n";
   for (std::size_t i = 0; i < p.size(); ++i) {
     // id type diameter density x y z (density is reset per disc area in the input)
     out << i + 1 << " 1 " << 2 * p.radii()[i] << " 1000 " << p.positions()[i][0] << " "
@@ -71,16 +75,22 @@ void write_lammps(const std::string& dir, const particles<double, 2>& p, const v
 
 int main(int argc, char** argv) {
   std::size_t n = 10000;
-  std::string lammps_dir, solvers = "fire2,fire,cg,trust-region,lbfgs,gradient-descent", protocol_solver = "";
+  std::string lammps_dir, solvers = "fire2,fire,cg,trust-region,lbfgs,gradient-descent",
+                          protocol_solver = "";
   std::size_t cycles = 0;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     auto next = [&] { return std::string(a + 1 < argc ? argv[++a] : ""); };
-    if (arg == "--particles") n = std::stoul(next());
-    else if (arg == "--lammps") lammps_dir = next();
-    else if (arg == "--solvers") solvers = next();
-    else if (arg == "--cycles") cycles = std::stoul(next());
-    else if (arg == "--protocol-solver") protocol_solver = next();
+    if (arg == "--particles")
+      n = std::stoul(next());
+    else if (arg == "--lammps")
+      lammps_dir = next();
+    else if (arg == "--solvers")
+      solvers = next();
+    else if (arg == "--cycles")
+      cycles = std::stoul(next());
+    else if (arg == "--protocol-solver")
+      protocol_solver = next();
   }
   const double increment = 1e-5, tolerance = 1e-10;
   auto s = random_scene(n, 0.85, 2024);
@@ -88,9 +98,11 @@ int main(int argc, char** argv) {
   {
     auto sys = make_system(s.lengths, increment);
     const auto r = gm::minimize(sys, s.p, gm::fire2{}, gm::convergence::relative(tolerance));
-    std::printf("preparation: random insertion + FIRE 2.0 at fixed box: %s, %zu iterations, %.2f s, p = %.4g N/m\n",
-                to_string(r.status), r.iterations, seconds_since(t0),
-                observe::pressure<2>(observe::stress(sys, s.p, false)));
+    std::printf(
+        "preparation: random insertion + FIRE 2.0 at fixed box: %s, %zu iterations, %.2f s, p = "
+        "%.4g N/m\n",
+        to_string(r.status), r.iterations, seconds_since(t0),
+        observe::pressure<2>(observe::stress(sys, s.p, false)));
     // one force evaluation of the fast loop
     gm::landscape l(sys, s.p, false);
     const int reps = 200;
@@ -106,12 +118,14 @@ int main(int argc, char** argv) {
     t0 = clock_type::now();
     for (int k = 0; k < reps; ++k) sys.compute_forces(s.p);
     const double core = seconds_since(t0) / reps;
-    std::printf("force evaluation (landscape, with energy): %.3f ms; with curvature kept: see HVP; "
-                "Hessian-vector product: %.3f ms; system::compute_forces: %.3f ms; contacts %zu\n",
-                1e3 * eval, 1e3 * hvp, 1e3 * core, l.state().contacts);
+    std::printf(
+        "force evaluation (landscape, with energy): %.3f ms; with curvature kept: see HVP; "
+        "Hessian-vector product: %.3f ms; system::compute_forces: %.3f ms; contacts %zu\n",
+        1e3 * eval, 1e3 * hvp, 1e3 * core, l.state().contacts);
     if (!lammps_dir.empty()) write_lammps(lammps_dir, s.p, sys.boundary().lengths());
   }
-  std::printf("\none AQS step, N = %zu, phi = 0.85, lambda = 1 + %.0e, relative tolerance %.0e\n", n, increment, tolerance);
+  std::printf("\none AQS step, N = %zu, phi = 0.85, lambda = 1 + %.0e, relative tolerance %.0e\n",
+              n, increment, tolerance);
   std::printf("%-18s %-14s %10s %10s %10s %10s %12s %12s\n", "solver", "status", "time[s]", "iter",
               "forces", "HVPs", "max|F|/fbar", "|F|_2 [N]");
   std::stringstream list(solvers);
@@ -128,8 +142,9 @@ int main(int argc, char** argv) {
     const double dt = seconds_since(t0);
     double norm2 = 0;
     for (const auto& f : p.forces()) norm2 += f.squaredNorm();
-    std::printf("%-18s %-14s %10.3f %10zu %10zu %10zu %12.3g %12.3g\n", name.c_str(), to_string(r.status), dt,
-                r.iterations, r.force_evaluations, r.hessian_vector_products, r.residual, std::sqrt(norm2));
+    std::printf("%-18s %-14s %10.3f %10zu %10zu %10zu %12.3g %12.3g\n", name.c_str(),
+                to_string(r.status), dt, r.iterations, r.force_evaluations,
+                r.hessian_vector_products, r.residual, std::sqrt(norm2));
     if (!r.converged()) std::printf("    %s\n", r.message.c_str());
     std::fflush(stdout);
   }
@@ -137,28 +152,34 @@ int main(int argc, char** argv) {
     using cosine = boundary::pure_shear<2, boundary::one_sided_cosine>;
     auto p = s.p;
     granum::system sys(contact::linear_spring_dashpot<double>(1e4, 0.2938),
-                       boundary::periodic_box<2, cosine>(cosine(s.lengths, boundary::one_sided_cosine{0.001, 0.5})),
+                       boundary::periodic_box<2, cosine>(
+                           cosine(s.lengths, boundary::one_sided_cosine{0.001, 0.5})),
                        neighbor::verlet_list<2>{}, granum::damping::no_background_friction{},
                        system_options{dashpot_velocity::full, false, 1});
-    std::printf("\nseed protocol with %s: 80 strain steps per cycle, g = 0.001\n", protocol_solver.c_str());
-    std::printf("%6s %10s %12s %12s %10s %10s\n", "cycle", "time[s]", "s/step", "forces/step", "failed", "p[N/m]");
+    std::printf("\nseed protocol with %s: 80 strain steps per cycle, g = 0.001\n",
+                protocol_solver.c_str());
+    std::printf("%6s %10s %12s %12s %10s %10s\n", "cycle", "time[s]", "s/step", "forces/step",
+                "failed", "p[N/m]");
     const auto solver = gm::make_minimizer(protocol_solver);
     auto start = clock_type::now();
     std::size_t forces = 0, failed = 0;
     double total = 0;
     for (std::size_t cycle = 1; cycle <= cycles; ++cycle) {
       forces = failed = 0;
-      auto observer = [&](const auto&, const auto&, std::size_t step, const gm::minimize_result& r) {
+      auto observer = [&](const auto&, const auto&, std::size_t step,
+                          const gm::minimize_result& r) {
         if (step > 0) forces += r.force_evaluations, failed += !r.converged();
       };
       start = clock_type::now();
       gm::aqs(sys, p, 80, 1, solver, gm::convergence::relative(tolerance), observer);
       const double dt = seconds_since(start);
       total += dt;
-      std::printf("%6zu %10.2f %12.4f %12.1f %10zu %10.4g\n", cycle, dt, dt / 80, double(forces) / 80, failed,
+      std::printf("%6zu %10.2f %12.4f %12.1f %10zu %10.4g\n", cycle, dt, dt / 80,
+                  double(forces) / 80, failed,
                   observe::pressure<2>(observe::stress(sys, p, false)));
       std::fflush(stdout);
     }
-    std::printf("extrapolated full seed protocol (200 cycles x 80 steps): %.1f min\n", total / double(cycles) * 200 / 60);
+    std::printf("extrapolated full seed protocol (200 cycles x 80 steps): %.1f min\n",
+                total / double(cycles) * 200 / 60);
   }
 }

@@ -28,7 +28,10 @@ const prepare::packing<S, 2>& seed_packing(std::size_t n) {
     prepare::packing_options o;
     o.particles = n;
     o.seed = 7;
-    it = cache.emplace(n, prepare::random_packing<S, 2>(o, contact::linear_spring_dashpot<S>(S(1e4), S(0.2938)))).first;
+    it = cache
+             .emplace(n, prepare::random_packing<S, 2>(
+                             o, contact::linear_spring_dashpot<S>(S(1e4), S(0.2938))))
+             .first;
   }
   return it->second;
 }

@@ -26,12 +26,18 @@ int main(int argc, char** argv) {
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     auto next = [&] { return std::string(a + 1 < argc ? argv[++a] : ""); };
-    if (arg == "--particles") n = std::stoul(next());
-    else if (arg == "--amplitude") amplitude = std::stod(next());
-    else if (arg == "--half-cycle-steps") half_cycle_steps = std::stoul(next());
-    else if (arg == "--strain-steps") strain_steps = std::stoul(next());
-    else if (arg == "--solver") solver_name = next();
-    else if (arg == "--output") output = next();
+    if (arg == "--particles")
+      n = std::stoul(next());
+    else if (arg == "--amplitude")
+      amplitude = std::stod(next());
+    else if (arg == "--half-cycle-steps")
+      half_cycle_steps = std::stoul(next());
+    else if (arg == "--strain-steps")
+      strain_steps = std::stoul(next());
+    else if (arg == "--solver")
+      solver_name = next();
+    else if (arg == "--output")
+      output = next();
   }
   // 1. a packing: random disks (SPEC §1 radii and density) at φ = 0.85, relaxed by FIRE 2.0
   std::mt19937_64 rng(7);
@@ -41,18 +47,21 @@ int main(int argc, char** argv) {
   double solid = 0;
   for (auto& r : radius) solid += ball_volume<2>(r = 3.7e-3 * (1 + u(rng)));
   const double side = std::sqrt(solid / 0.85);
-  for (std::size_t i = 0; i < n; ++i) p.add_with_density(vec<double, 2>(side * u(rng), side * u(rng)), radius[i], 20.0);
+  for (std::size_t i = 0; i < n; ++i)
+    p.add_with_density(vec<double, 2>(side * u(rng), side * u(rng)), radius[i], 20.0);
   const vec<double, 2> lengths = vec<double, 2>::Constant(side);
   const contact::linear_spring_dashpot<double> law(1e4, 0.2938);
   {
     granum::system sys(law, boundary::periodic_box<2>(lengths), neighbor::verlet_list<2>{});
     const auto r = gm::minimize(sys, p, gm::fire2{}, gm::convergence::relative(1e-10));
-    std::printf("packing: %zu disks, %s in %zu FIRE 2.0 iterations\n", n, to_string(r.status), r.iterations);
+    std::printf("packing: %zu disks, %s in %zu FIRE 2.0 iterations\n", n, to_string(r.status),
+                r.iterations);
   }
   // 2. the protocol: one cycle of the one-sided cosine, half-cycle N_t Δt
   const double dt = 1.3e-5;
   using protocol = boundary::pure_shear<2, boundary::one_sided_cosine>;
-  const protocol shear(lengths, boundary::one_sided_cosine{amplitude, double(half_cycle_steps) * dt});
+  const protocol shear(lengths,
+                       boundary::one_sided_cosine{amplitude, double(half_cycle_steps) * dt});
   struct row {
     double gamma, p, tau;
   };
@@ -84,25 +93,30 @@ int main(int argc, char** argv) {
     const auto r = gm::aqs(sys, q, strain_steps, 1, gm::make_minimizer(solver_name),
                            gm::convergence::relative(1e-10), observer);
     std::printf("statics (%s): %s, %zu strain steps, %zu force evaluations, %zu Hessian products\n",
-                solver_name.c_str(), to_string(r.status), r.steps, r.force_evaluations, r.hessian_vector_products);
+                solver_name.c_str(), to_string(r.status), r.steps, r.force_evaluations,
+                r.hessian_vector_products);
   }
   const std::string csv = output + "/compare.csv";
   std::ofstream out(csv);
   out.precision(12);
   out << "method,gamma,p,tau,tau_over_p\n";
-  for (const auto& r : dynamic_rows) out << "dynamics," << r.gamma << "," << r.p << "," << r.tau << "," << r.tau / r.p << "\n";
-  for (const auto& r : static_rows) out << "statics," << r.gamma << "," << r.p << "," << r.tau << "," << r.tau / r.p << "\n";
+  for (const auto& r : dynamic_rows)
+    out << "dynamics," << r.gamma << "," << r.p << "," << r.tau << "," << r.tau / r.p << "\n";
+  for (const auto& r : static_rows)
+    out << "statics," << r.gamma << "," << r.p << "," << r.tau << "," << r.tau / r.p << "\n";
   out.close();
   std::printf("wrote %s\n", csv.c_str());
   // 5. the plot, with an interpreter that has matplotlib
   const char* env = std::getenv("GRANUM_PYTHON");
   const std::string script = std::string(GRANUM_SOURCE_DIR) + "/scripts/plot_compare.py";
-  for (const std::string& python : {std::string(env ? env : ""), std::string("/usr/bin/python3"), std::string("python3")}) {
+  for (const std::string& python :
+       {std::string(env ? env : ""), std::string("/usr/bin/python3"), std::string("python3")}) {
     if (python.empty()) continue;
-    const std::string command = python + " -c 'import matplotlib' 2>/dev/null && " + python + " " + script + " " +
-                                csv + " " + output + "/compare.png";
+    const std::string command = python + " -c 'import matplotlib' 2>/dev/null && " + python + " " +
+                                script + " " + csv + " " + output + "/compare.png";
     if (std::system(command.c_str()) == 0) return 0;
   }
-  std::printf("no python3 with matplotlib found: plot %s with scripts/plot_compare.py\n", csv.c_str());
+  std::printf("no python3 with matplotlib found: plot %s with scripts/plot_compare.py\n",
+              csv.c_str());
   return 0;
 }

@@ -105,33 +105,58 @@ struct config {
 };
 
 config parse(int argc, char** argv) {
-  const examples::flags f(
-      argc, argv,
-      {"particles", "phi", "dimension", "cycles", "amplitude", "profile", "steps-per-cycle",
-       "inertial-number", "dt", "seed", "input", "output", "threads", "precision",
-       "size-distribution", "rmin", "rmax", "density", "stiffness", "normal-damping",
-       "background-damping", "relaxation-threshold", "samples-per-cycle", "vtk-every", "solver",
-       "strain-steps-per-cycle", "tolerance"},
-      {"quiet", "help", "no-plots", "moduli"});
+  const examples::flags f(argc, argv,
+                          {"particles",
+                           "phi",
+                           "dimension",
+                           "cycles",
+                           "amplitude",
+                           "profile",
+                           "steps-per-cycle",
+                           "inertial-number",
+                           "dt",
+                           "seed",
+                           "input",
+                           "output",
+                           "threads",
+                           "precision",
+                           "size-distribution",
+                           "rmin",
+                           "rmax",
+                           "density",
+                           "stiffness",
+                           "normal-damping",
+                           "background-damping",
+                           "relaxation-threshold",
+                           "samples-per-cycle",
+                           "vtk-every",
+                           "solver",
+                           "strain-steps-per-cycle",
+                           "tolerance"},
+                          {"quiet", "help", "no-plots", "moduli"});
   if (f.has("help")) {
     std::cout << usage;
     std::exit(0);
   }
   config c;
   c.dimension = int(f.integer("dimension", 2));
-  if (c.dimension != 2 && c.dimension != 3) throw examples::usage_error("--dimension must be 2 or 3");
+  if (c.dimension != 2 && c.dimension != 3)
+    throw examples::usage_error("--dimension must be 2 or 3");
   auto positive_integer = [&](const std::string& name, long long fallback) {
     const long long v = f.integer(name, fallback);
-    if (v < 1) throw examples::usage_error("--" + name + " must be at least 1, got " + std::to_string(v));
+    if (v < 1)
+      throw examples::usage_error("--" + name + " must be at least 1, got " + std::to_string(v));
     return std::size_t(v);
   };
   c.particles = positive_integer("particles", 1000);
   c.phi = f.number("phi", c.dimension == 2 ? 0.85 : 0.68);
   c.profile = f.choice("profile", "one-sided", {"one-sided", "symmetric", "ramp"});
   c.cycles = positive_integer("cycles", c.profile == "ramp" ? 1 : 100);
-  if (c.profile == "ramp" && c.cycles != 1) throw examples::usage_error("--profile ramp runs once: --cycles must be 1");
+  if (c.profile == "ramp" && c.cycles != 1)
+    throw examples::usage_error("--profile ramp runs once: --cycles must be 1");
   c.amplitude = f.number("amplitude", 1e-3);
-  if (!(c.amplitude > 0 && c.amplitude < 0.5)) throw examples::usage_error("--amplitude must be in (0, 0.5)");
+  if (!(c.amplitude > 0 && c.amplitude < 0.5))
+    throw examples::usage_error("--amplitude must be in (0, 0.5)");
   if (f.has("steps-per-cycle") && f.has("inertial-number")) {
     throw examples::usage_error("give --steps-per-cycle or --inertial-number, not both");
   }
@@ -156,7 +181,8 @@ config parse(int argc, char** argv) {
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   c.threads = int(positive_integer("threads", cores));
   c.float_precision = f.choice("precision", "double", {"float", "double"}) == "float";
-  const std::string sizes = f.choice("size-distribution", "uniform", {"uniform", "bidisperse", "lognormal"});
+  const std::string sizes =
+      f.choice("size-distribution", "uniform", {"uniform", "bidisperse", "lognormal"});
   c.sizes = sizes == "uniform"      ? prepare::size_distribution::uniform
             : sizes == "bidisperse" ? prepare::size_distribution::bidisperse
                                     : prepare::size_distribution::lognormal;
@@ -164,27 +190,37 @@ config parse(int argc, char** argv) {
   c.rmax = f.number("rmax", 7.4e-3);
   c.density = f.number("density", 20);
   c.stiffness = f.number("stiffness", 0);
-  if (f.has("stiffness") && !(c.stiffness > 0)) throw examples::usage_error("--stiffness must be positive");
+  if (f.has("stiffness") && !(c.stiffness > 0))
+    throw examples::usage_error("--stiffness must be positive");
   c.normal_damping = f.number("normal-damping", -1);
-  if (f.has("normal-damping") && c.normal_damping < 0) throw examples::usage_error("--normal-damping must be non-negative");
+  if (f.has("normal-damping") && c.normal_damping < 0)
+    throw examples::usage_error("--normal-damping must be non-negative");
   c.background_damping = f.number("background-damping", 0.0294);
-  if (c.background_damping < 0) throw examples::usage_error("--background-damping must be non-negative");
+  if (c.background_damping < 0)
+    throw examples::usage_error("--background-damping must be non-negative");
   c.relaxation_threshold = f.number("relaxation-threshold", 1e-8);
-  if (!(c.relaxation_threshold > 0)) throw examples::usage_error("--relaxation-threshold must be positive");
+  if (!(c.relaxation_threshold > 0))
+    throw examples::usage_error("--relaxation-threshold must be positive");
   const long long vtk = f.integer("vtk-every", 0);
   if (vtk < 0) throw examples::usage_error("--vtk-every must be non-negative");
   c.vtk_every = std::size_t(vtk);
-  c.solver = f.choice("solver", "verlet", {"verlet", "fire", "fire2", "cg", "trust-region", "gradient-descent", "lbfgs"});
+  c.solver =
+      f.choice("solver", "verlet",
+               {"verlet", "fire", "fire2", "cg", "trust-region", "gradient-descent", "lbfgs"});
   c.strain_steps_per_cycle = positive_integer("strain-steps-per-cycle", 80);
   c.tolerance = f.number("tolerance", 1e-10);
   if (!(c.tolerance > 0)) throw examples::usage_error("--tolerance must be positive");
   c.moduli = f.has("moduli");
   if (c.solver != "verlet") {
-    if (c.float_precision) throw examples::usage_error("the static solvers run in double: drop --precision float");
+    if (c.float_precision)
+      throw examples::usage_error("the static solvers run in double: drop --precision float");
     if (f.has("steps-per-cycle") || f.has("inertial-number")) {
-      throw examples::usage_error("--solver " + c.solver + " takes --strain-steps-per-cycle, not --steps-per-cycle or --inertial-number");
+      throw examples::usage_error(
+          "--solver " + c.solver +
+          " takes --strain-steps-per-cycle, not --steps-per-cycle or --inertial-number");
     }
-    if (c.profile == "ramp" && c.cycles != 1) throw examples::usage_error("--profile ramp runs once");
+    if (c.profile == "ramp" && c.cycles != 1)
+      throw examples::usage_error("--profile ramp runs once");
   }
   c.quiet = f.has("quiet");
   c.plots = !f.has("no-plots");
@@ -197,7 +233,8 @@ std::pair<double, double> material(const config& c) {
   double k = 1e4, gamma = 0.2938;
   if (c.dimension == 3) {
     const double m = c.density * ball_volume<3>(c.rmin);
-    const auto derived = contact::parameters_from_collision(6.53e-4, 0.8, contact::reduced_mass(m, m));
+    const auto derived =
+        contact::parameters_from_collision(6.53e-4, 0.8, contact::reduced_mass(m, m));
     k = derived.stiffness;
     gamma = derived.damping;
   }
@@ -214,7 +251,8 @@ struct shear_protocol {
   double amplitude;
   double cycle_time;
   double stretch(double t) const {
-    if (profile == "one-sided") return boundary::one_sided_cosine{amplitude, 0.5 * cycle_time}.stretch(t);
+    if (profile == "one-sided")
+      return boundary::one_sided_cosine{amplitude, 0.5 * cycle_time}.stretch(t);
     if (profile == "symmetric") return boundary::symmetric_sine{amplitude, cycle_time}.stretch(t);
     return boundary::linear_ramp{amplitude, cycle_time}.stretch(t);
   }
@@ -239,7 +277,8 @@ template <int D>
 std::string axis_columns(const std::string& prefix, const std::string& single = "") {
   const std::string axes[] = {"x", "y", "z"};
   std::string s;
-  for (int a = 0; a < D; ++a) s += (a ? "," : "") + prefix + axes[a] + (single.empty() ? axes[a] : "");
+  for (int a = 0; a < D; ++a)
+    s += (a ? "," : "") + prefix + axes[a] + (single.empty() ? axes[a] : "");
   return s;
 }
 
@@ -260,11 +299,16 @@ struct recorder {
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now(), last = start;
 
   recorder(const config& config, std::size_t per_cycle, std::size_t total, double diameter)
-      : c(config), steps_per_cycle(per_cycle), total_steps(total), mean_diameter(diameter),
-        trace(c.output + "/trace.csv"), cycles(c.output + "/cycles.csv") {
+      : c(config),
+        steps_per_cycle(per_cycle),
+        total_steps(total),
+        mean_diameter(diameter),
+        trace(c.output + "/trace.csv"),
+        cycles(c.output + "/cycles.csv") {
     if (!trace || !cycles) throw run_error("cannot write into " + c.output);
     trace << "step,time,cycle,gamma," << axis_columns<D>("eps_") << "," << axis_columns<D>("L", "-")
-          << "," << axis_columns<D>("sigma_") << ",sigma_xy,p,tau,tau_over_p," << axis_columns<D>("fabric_")
+          << "," << axis_columns<D>("sigma_") << ",sigma_xy,p,tau,tau_over_p,"
+          << axis_columns<D>("fabric_")
           << ",fabric_xy,coordination,ekin,epot,ekin_over_epot,inertial_number\n";
     cycles << "cycle,step,p,tau,tau_over_p,fabric_anisotropy,coordination,ekin_over_epot\n";
   }
@@ -282,8 +326,8 @@ struct recorder {
     const double gamma = eps[1] - eps[0];
     double inertial = 0;
     if (!statics && step > 0) {
-      inertial = observe::inertial_number(observe::deviatoric_strain_rate(s.boundary()), mean_diameter,
-                                          pressure, c.density);
+      inertial = observe::inertial_number(observe::deviatoric_strain_rate(s.boundary()),
+                                          mean_diameter, pressure, c.density);
       max_inertial = std::max(max_inertial, inertial);
       if (inertial > c.inertial_number && !inertial_exceeded) {
         inertial_exceeded = true;
@@ -305,12 +349,13 @@ struct recorder {
     trace << ',' << exact(sigma(0, 1)) << ',' << exact(pressure) << ',' << exact(tau) << ','
           << exact(pressure > 0 ? tau / pressure : 0.0);
     for (int a = 0; a < D; ++a) trace << ',' << exact(fab.tensor(a, a));
-    trace << ',' << exact(fab.tensor(0, 1)) << ',' << exact(fab.coordination) << ',' << exact(kinetic)
-          << ',' << exact(e.potential) << ',' << exact(ratio) << ',' << exact(inertial) << '\n';
+    trace << ',' << exact(fab.tensor(0, 1)) << ',' << exact(fab.coordination) << ','
+          << exact(kinetic) << ',' << exact(e.potential) << ',' << exact(ratio) << ','
+          << exact(inertial) << '\n';
     if (step % steps_per_cycle == 0) {
-      cycles << step / steps_per_cycle << ',' << step << ',' << exact(pressure) << ',' << exact(tau) << ','
-             << exact(pressure > 0 ? tau / pressure : 0.0) << ',' << exact(fab.anisotropy) << ','
-             << exact(fab.coordination) << ',' << exact(ratio) << '\n';
+      cycles << step / steps_per_cycle << ',' << step << ',' << exact(pressure) << ',' << exact(tau)
+             << ',' << exact(pressure > 0 ? tau / pressure : 0.0) << ',' << exact(fab.anisotropy)
+             << ',' << exact(fab.coordination) << ',' << exact(ratio) << '\n';
     }
     if (c.vtk_every > 0 && samples % c.vtk_every == 0) {
       char name[64];
@@ -325,13 +370,14 @@ struct recorder {
 
   void progress(std::size_t step) {
     const auto now = std::chrono::steady_clock::now();
-    if (c.quiet || (std::chrono::duration<double>(now - last).count() < 1.0 && step != total_steps)) return;
+    if (c.quiet || (std::chrono::duration<double>(now - last).count() < 1.0 && step != total_steps))
+      return;
     last = now;
     const double elapsed = std::chrono::duration<double>(now - start).count();
     const double speed = double(step) / std::max(elapsed, 1e-9);
     std::fprintf(stderr, "\r%5.1f%%  cycle %zu/%zu  %.0f steps/s  ETA %.0f s   ",
-                 100.0 * double(step) / double(total_steps), step / steps_per_cycle, c.cycles, speed,
-                 double(total_steps - step) / std::max(speed, 1e-9));
+                 100.0 * double(step) / double(total_steps), step / steps_per_cycle, c.cycles,
+                 speed, double(total_steps - step) / std::max(speed, 1e-9));
     if (step == total_steps) std::fprintf(stderr, "\n");
   }
 
@@ -345,16 +391,19 @@ struct recorder {
 /// moduli.json: the athermal elastic moduli B and G (SPEC §3 convention) of the packing after
 /// relaxing it to its energy minimum in double precision.
 template <int D, class Particles>
-void write_moduli(const config& c, const Particles& start, const vec<double, D>& lengths, double k) {
+void write_moduli(const config& c, const Particles& start, const vec<double, D>& lengths,
+                  double k) {
   namespace gm = granum::minimize;
   particles<double, D> p;
   for (std::size_t i = 0; i < start.size(); ++i)
-    p.add(start.positions()[i], double(start.radii()[i]), double(start.masses()[i]), vec<double, D>::Zero(),
-          start.ids()[i]);
-  granum::system sys(contact::linear_spring_dashpot<double>{k, 0.0}, boundary::periodic_box<D>(lengths),
-                     neighbor::verlet_list<D>{});
-  const auto relaxed = gm::minimize(sys, p, gm::trust_region{}, gm::convergence::relative(c.tolerance));
-  if (!relaxed.converged()) throw run_error("--moduli: the packing did not relax: " + relaxed.message);
+    p.add(start.positions()[i], double(start.radii()[i]), double(start.masses()[i]),
+          vec<double, D>::Zero(), start.ids()[i]);
+  granum::system sys(contact::linear_spring_dashpot<double>{k, 0.0},
+                     boundary::periodic_box<D>(lengths), neighbor::verlet_list<D>{});
+  const auto relaxed =
+      gm::minimize(sys, p, gm::trust_region{}, gm::convergence::relative(c.tolerance));
+  if (!relaxed.converged())
+    throw run_error("--moduli: the packing did not relax: " + relaxed.message);
   const auto m = gm::elastic_moduli(sys, p);
   io::json j;
   j["bulk_modulus_B"] = m.bulk_modulus_B;
@@ -367,13 +416,16 @@ void write_moduli(const config& c, const Particles& start, const vec<double, D>&
   j["deviatoric_stress"] = m.deviatoric_stress;
   j["contacts"] = m.contacts;
   j["linear_solves_converged"] = m.converged;
-  j["convention"] = "B = (1/2) dp/d(eps_v), G = (1/2) dtau/dgamma; p = tr(sigma)/D, tau = (sigma_yy - sigma_xx)/2, "
-                    "eps_v = tr(eps), gamma = eps_yy - eps_xx, compression positive, logarithmic strains";
+  j["convention"] =
+      "B = (1/2) dp/d(eps_v), G = (1/2) dtau/dgamma; p = tr(sigma)/D, tau = (sigma_yy - "
+      "sigma_xx)/2, "
+      "eps_v = tr(eps), gamma = eps_yy - eps_xx, compression positive, logarithmic strains";
   j["units"] = D == 2 ? "N/m" : "N/m^2";
   fs::create_directories(c.output);
   j.save(c.output + "/moduli.json");
-  if (!c.quiet) std::cerr << "moduli: B = " << m.bulk_modulus_B << ", G = " << m.shear_modulus_G << " ("
-                          << c.output << "/moduli.json)\n";
+  if (!c.quiet)
+    std::cerr << "moduli: B = " << m.bulk_modulus_B << ", G = " << m.shear_modulus_G << " ("
+              << c.output << "/moduli.json)\n";
 }
 
 template <Scalar S, int D>
@@ -406,7 +458,8 @@ int run(const config& c) {
     o.relaxation_threshold = c.relaxation_threshold;
     o.seed = c.seed;
     o.threads = c.threads;
-    if (!c.quiet) std::cerr << "preparing " << c.particles << " particles at φ = " << c.phi << " ...\n";
+    if (!c.quiet)
+      std::cerr << "preparing " << c.particles << " particles at φ = " << c.phi << " ...\n";
     auto packed = prepare::random_packing<S, D>(o, law);
     p = std::move(packed.particles);
     lengths = packed.box_lengths;
@@ -440,8 +493,9 @@ int run(const config& c) {
   std::size_t steps_per_cycle = statics ? c.strain_steps_per_cycle : c.steps_per_cycle;
   if (steps_per_cycle == 0) {
     if (!(p0 > 0)) {
-      throw invalid_input("the packing has no pressure, so --inertial-number cannot set the shear "
-                          "rate; give --steps-per-cycle");
+      throw invalid_input(
+          "the packing has no pressure, so --inertial-number cannot set the shear "
+          "rate; give --steps-per-cycle");
     }
     const double cycle_time = shear_protocol<D>::peak_rate_factor(c.profile, c.amplitude) *
                               mean_diameter / (c.inertial_number * std::sqrt(p0 / c.density));
@@ -455,7 +509,8 @@ int run(const config& c) {
 
   system_options so;
   so.threads = c.threads;
-  granum::system sys(law, boundary::periodic_box<D, shear_protocol<D>>(shear), neighbor::verlet_list<D>{},
+  granum::system sys(law, boundary::periodic_box<D, shear_protocol<D>>(shear),
+                     neighbor::verlet_list<D>{},
                      damping::background_friction<S>(S(c.background_damping)), so);
   io::write_packing(c.output + "/packing_initial.csv", p, sys.boundary());
 
@@ -470,14 +525,16 @@ int run(const config& c) {
     auto sample = [&](const auto& s, const auto& q, const step_info& info) {
       rec.record(s, q, info.step, info.time, false);
     };
-    result = integrate_steps(velocity_verlet{}, sys, p, dt, total_steps, granum::every(every, sample));
+    result =
+        integrate_steps(velocity_verlet{}, sys, p, dt, total_steps, granum::every(every, sample));
   } else {
     namespace gm = granum::minimize;
     const auto solver = gm::make_minimizer(c.solver);
-    const auto aqs = gm::aqs(sys, p, steps_per_cycle, c.cycles, solver, gm::convergence::relative(c.tolerance),
-                             [&](const auto& s, const auto& q, std::size_t step, const gm::minimize_result&) {
-                               rec.record(s, q, step, 0.0, true);
-                             });
+    const auto aqs =
+        gm::aqs(sys, p, steps_per_cycle, c.cycles, solver, gm::convergence::relative(c.tolerance),
+                [&](const auto& s, const auto& q, std::size_t step, const gm::minimize_result&) {
+                  rec.record(s, q, step, 0.0, true);
+                });
     result.status = aqs.status;
     result.message = aqs.message;
     result.steps = aqs.steps;
@@ -489,14 +546,17 @@ int run(const config& c) {
   rec.close();
   for (auto& w : result.warnings) warnings.push_back(w);
   if (rec.inertial_exceeded) {
-    warnings.push_back(granum::detail::concat("the inertial number exceeded the target ", c.inertial_number,
-                                              " from step ", rec.inertial_exceeded_at, " on (maximum ",
-                                              rec.max_inertial, ")"));
+    warnings.push_back(granum::detail::concat(
+        "the inertial number exceeded the target ", c.inertial_number, " from step ",
+        rec.inertial_exceeded_at, " on (maximum ", rec.max_inertial, ")"));
   }
-  if (failed > 0) warnings.push_back(granum::detail::concat(failed, " strain steps did not converge"));
+  if (failed > 0)
+    warnings.push_back(granum::detail::concat(failed, " strain steps did not converge"));
   io::write_packing(c.output + "/packing_final.csv", p, sys.boundary());
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  const double shear_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  const double shear_wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
 
   // 4. summary
   auto& params = summary["parameters"];
@@ -508,7 +568,8 @@ int run(const config& c) {
   params["cycles"] = c.cycles;
   params["amplitude"] = c.amplitude;
   params["profile"] = c.profile;
-  params["peak_gamma"] = c.profile == "one-sided" ? 2 * std::log1p(2 * c.amplitude) : 2 * std::log1p(c.amplitude);
+  params["peak_gamma"] =
+      c.profile == "one-sided" ? 2 * std::log1p(2 * c.amplitude) : 2 * std::log1p(c.amplitude);
   params[statics ? "strain_steps_per_cycle" : "steps_per_cycle"] = steps_per_cycle;
   if (statics) {
     params["tolerance"] = c.tolerance;
@@ -520,9 +581,10 @@ int run(const config& c) {
   }
   params["seed"] = c.seed;
   params["threads"] = c.threads;
-  params["size_distribution"] = std::string(c.sizes == prepare::size_distribution::uniform ? "uniform"
-                                            : c.sizes == prepare::size_distribution::bidisperse ? "bidisperse"
-                                                                                               : "lognormal");
+  params["size_distribution"] =
+      std::string(c.sizes == prepare::size_distribution::uniform      ? "uniform"
+                  : c.sizes == prepare::size_distribution::bidisperse ? "bidisperse"
+                                                                      : "lognormal");
   params["min_radius"] = c.rmin;
   params["max_radius"] = c.rmax;
   params["density"] = c.density;
@@ -546,10 +608,12 @@ int run(const config& c) {
     summary["force_evaluations"] = force_evaluations;
     summary["hessian_vector_products"] = hessian_vector_products;
     summary["failed_strain_steps"] = failed;
-    summary["seconds_per_strain_step"] = shear_wall / double(std::max<std::size_t>(1, result.steps));
+    summary["seconds_per_strain_step"] =
+        shear_wall / double(std::max<std::size_t>(1, result.steps));
   } else {
     summary["max_inertial_number"] = rec.max_inertial;
-    summary["energy_balance_error"] = rec.balance_scale > 0 ? rec.balance_error / rec.balance_scale : 0.0;
+    summary["energy_balance_error"] =
+        rec.balance_scale > 0 ? rec.balance_error / rec.balance_scale : 0.0;
     summary["energy_balance_error_joule"] = rec.balance_error;
   }
   summary["neighbor_list_builds"] = sys.search().rebuild_count();
@@ -563,17 +627,25 @@ int run(const config& c) {
     return 2;
   }
   if (!c.quiet) {
-    std::cerr << "done: " << result.steps << (statics ? " strain steps" : " steps") << " of " << p.size()
-              << " particles in " << shear_wall << " s";
-    if (!statics) std::cerr << " (" << double(result.steps) * double(p.size()) / shear_wall / 1e6 << " M particle-steps/s)";
-    else std::cerr << " (" << iterations << " iterations, " << force_evaluations << " force evaluations)";
+    std::cerr << "done: " << result.steps << (statics ? " strain steps" : " steps") << " of "
+              << p.size() << " particles in " << shear_wall << " s";
+    if (!statics)
+      std::cerr << " (" << double(result.steps) * double(p.size()) / shear_wall / 1e6
+                << " M particle-steps/s)";
+    else
+      std::cerr << " (" << iterations << " iterations, " << force_evaluations
+                << " force evaluations)";
     std::cerr << "; outputs in " << c.output << "\n";
   }
   if (c.plots) {
-    const std::string script = std::string(GRANUM_SOURCE_DIR) + "/scripts/plot_cyclic_pure_shear.py";
+    const std::string script =
+        std::string(GRANUM_SOURCE_DIR) + "/scripts/plot_cyclic_pure_shear.py";
     const std::string problem = examples::run_plot_script(script, "'" + c.output + "'");
-    if (!problem.empty()) std::cerr << "plots not made: " << problem << '\n';
-    else if (!c.quiet) std::cerr << "plots: " << c.output << "/cycle_loops.png, " << c.output << "/pressure_per_cycle.png\n";
+    if (!problem.empty())
+      std::cerr << "plots not made: " << problem << '\n';
+    else if (!c.quiet)
+      std::cerr << "plots: " << c.output << "/cycle_loops.png, " << c.output
+                << "/pressure_per_cycle.png\n";
   }
   return 0;
 }

@@ -91,8 +91,8 @@ TEST_CASE_TEMPLATE("analytic contact time and restitution of Table 1", T,
     // first-order dashpot error is larger, t_c/100
     const double dt = D == 2 ? 1.3e-5 : tc / 100;
     const auto measured = collide<D>(radius, k, gamma_n, dt);
-    INFO("D = " << D << ", radius " << radius << ": t_c " << measured.contact_time << " vs "
-                << tc << ", r " << measured.restitution << " vs " << r);
+    INFO("D = " << D << ", radius " << radius << ": t_c " << measured.contact_time << " vs " << tc
+                << ", r " << measured.restitution << " vs " << r);
     CHECK(std::abs(measured.contact_time / tc - 1) < 0.01);
     CHECK(std::abs(measured.restitution / r - 1) < 0.01);
   }
@@ -116,8 +116,8 @@ TEST_CASE("velocity Verlet: contact time converges at second order without dampi
     const auto c = collide<2>(r_small, k, 0.0, dt);
     steps.push_back(dt);
     errors.push_back(std::abs(c.contact_time - tc) / tc);
-    MESSAGE("dt = t_c/" << divisions << ": relative t_c error " << errors.back()
-                        << ", restitution " << c.restitution);
+    MESSAGE("dt = t_c/" << divisions << ": relative t_c error " << errors.back() << ", restitution "
+                        << c.restitution);
   }
   const double order = slope(steps, errors);
   MESSAGE("observed order " << order);

@@ -1,8 +1,8 @@
 // Compile-only: every model satisfies its concept (a failure here is a build error).
 #include <doctest/doctest.h>
 
-#include <granum/granum.hpp>
 #include <granum/concepts/system.hpp>
+#include <granum/granum.hpp>
 
 namespace {
 using namespace granum;
@@ -54,11 +54,13 @@ static_assert(HessianSystem<system_of<contact::linear_spring_dashpot<double>>>);
 static_assert(HessianSystem<system_of<contact::hertz<float>>>);
 static_assert(ForceSystem<system_of<force_only_law>> && !EnergySystem<system_of<force_only_law>>);
 static_assert(Stepper<velocity_verlet, system_of<contact::linear_spring_dashpot<double>>>);
-static_assert(ForceSystem<granum::system<contact::hertz<double>, boundary::periodic_box<3>, neighbor::all_pairs>>);
+static_assert(ForceSystem<granum::system<contact::hertz<double>, boundary::periodic_box<3>,
+                                         neighbor::all_pairs>>);
 
 // Frictionless particles carry no rotation: the storage is exactly translational.
 template <class P>
-concept has_rotation = requires(P p) { p.angular_velocities(); };
+concept has_rotation = requires(P p) {
+  p.angular_velocities();
+};
 static_assert(!has_rotation<particles<double, 2>> && !has_rotation<particles<float, 3>>);
 }  // namespace
-

@@ -38,9 +38,9 @@ void check_undamped(std::uint64_t seed, double energy_bound, double momentum_bou
   auto result = integrate_steps(velocity_verlet{}, sys, p, dt, steps, every(100, watch));
   REQUIRE(result.ok());
   const double drift = (p.momentum() - p0).norm() / momentum_scale;
-  MESSAGE("D = " << D << ", " << std::string(sizeof(S) == 4 ? "float" : "double") << ": max |ΔE|/E over "
-                 << steps << " steps = " << worst << ", |ΔP|/Σm|v| = " << drift
-                 << ", list rebuilds " << sys.search().rebuild_count());
+  MESSAGE("D = " << D << ", " << std::string(sizeof(S) == 4 ? "float" : "double")
+                 << ": max |ΔE|/E over " << steps << " steps = " << worst << ", |ΔP|/Σm|v| = "
+                 << drift << ", list rebuilds " << sys.search().rebuild_count());
   CHECK(worst < energy_bound);
   CHECK(drift < momentum_bound);
 }
@@ -76,8 +76,8 @@ double balance_error(double steps_per_contact) {
   auto watch = [&](const auto& s, const auto& q, const step_info& info) {
     const auto e = observe::energies(s, q);
     if (info.step == 0) b0 = e.balance;
-    scale = std::max({scale, e.potential + e.kinetic, e.dissipated_dashpot + e.dissipated_background,
-                      std::abs(e.work)});
+    scale = std::max({scale, e.potential + e.kinetic,
+                      e.dissipated_dashpot + e.dissipated_background, std::abs(e.work)});
     worst = std::max(worst, std::abs(e.balance - b0));
   };
   const std::size_t steps = std::size_t(std::llround(120 * tc / dt));  // one full cycle
@@ -86,8 +86,8 @@ double balance_error(double steps_per_contact) {
   const auto e = observe::energies(sys, p);
   MESSAGE("D = " << D << ", dt = t_c/" << steps_per_contact << ": " << steps << " steps, work "
                  << e.work << " J, dissipated " << e.dissipated_dashpot << " + "
-                 << e.dissipated_background << " J, max balance error " << worst << " J = "
-                 << worst / scale << " of the largest term");
+                 << e.dissipated_background << " J, max balance error " << worst
+                 << " J = " << worst / scale << " of the largest term");
   CHECK(e.work != 0);
   CHECK(e.dissipated_dashpot > 0);
   CHECK(e.dissipated_background > 0);

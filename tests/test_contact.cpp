@@ -14,7 +14,8 @@ void check_derivatives(const Law& law) {
     const double h = overlap * 1e-4;
     auto at = [&](double d) { return contact::normal_contact<double>{d, 0.0, 5e-3, 6e-3}; };
     const double de = (law.energy(at(overlap + h)) - law.energy(at(overlap - h))) / (2 * h);
-    const double df = (law.elastic_force(at(overlap + h)) - law.elastic_force(at(overlap - h))) / (2 * h);
+    const double df =
+        (law.elastic_force(at(overlap + h)) - law.elastic_force(at(overlap - h))) / (2 * h);
     CHECK(law.elastic_force(at(overlap)) == doctest::Approx(de).epsilon(1e-8));
     CHECK(law.stiffness(at(overlap)) == doctest::Approx(df).epsilon(1e-8));
     // at rest the dashpot adds nothing
@@ -53,6 +54,6 @@ TEST_CASE("3D caution: Table 1's damping is overdamped for small spheres") {
   const double mstar = contact::reduced_mass(m, m);
   CHECK(2 * std::sqrt(1e4 * mstar) == doctest::Approx(0.29).epsilon(0.05));
   CHECK(contact::is_overdamped(1e4, 0.2938, mstar));
-  CHECK_THROWS_WITH_AS(contact::collision_time(1e4, 0.2938, mstar),
-                       doctest::Contains("overdamped"), invalid_input);
+  CHECK_THROWS_WITH_AS(contact::collision_time(1e4, 0.2938, mstar), doctest::Contains("overdamped"),
+                       invalid_input);
 }

@@ -10,19 +10,27 @@ using namespace granum;
 TEST_CASE("particles refuse non-positive or non-finite radius, density, mass") {
   particles<double, 2> p;
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  CHECK_THROWS_WITH_AS(p.add_with_density({0.1, 0.1}, -1e-3, 20.0), doctest::Contains("radius"), invalid_input);
-  CHECK_THROWS_WITH_AS(p.add_with_density({0.1, 0.1}, 0.0, 20.0), doctest::Contains("radius"), invalid_input);
-  CHECK_THROWS_WITH_AS(p.add_with_density({0.1, 0.1}, 1e-3, 0.0), doctest::Contains("density"), invalid_input);
+  CHECK_THROWS_WITH_AS(p.add_with_density({0.1, 0.1}, -1e-3, 20.0), doctest::Contains("radius"),
+                       invalid_input);
+  CHECK_THROWS_WITH_AS(p.add_with_density({0.1, 0.1}, 0.0, 20.0), doctest::Contains("radius"),
+                       invalid_input);
+  CHECK_THROWS_WITH_AS(p.add_with_density({0.1, 0.1}, 1e-3, 0.0), doctest::Contains("density"),
+                       invalid_input);
   CHECK_THROWS_WITH_AS(p.add({0.1, nan}, 1e-3, 1.0), doctest::Contains("position"), invalid_input);
-  CHECK_THROWS_WITH_AS(p.add({0.1, 0.1}, 1e-3, 1.0, {nan, 0.0}), doctest::Contains("velocity"), invalid_input);
+  CHECK_THROWS_WITH_AS(p.add({0.1, 0.1}, 1e-3, 1.0, {nan, 0.0}), doctest::Contains("velocity"),
+                       invalid_input);
   CHECK(p.empty());
 }
 
 TEST_CASE("contact laws refuse non-positive stiffness and negative damping") {
-  CHECK_THROWS_WITH_AS(contact::linear_spring_dashpot<double>(0.0, 0.1), doctest::Contains("stiffness"), invalid_input);
-  CHECK_THROWS_WITH_AS(contact::linear_spring_dashpot<double>(-1e4, 0.1), doctest::Contains("stiffness"), invalid_input);
-  CHECK_THROWS_WITH_AS(contact::linear_spring_dashpot<double>(1e4, -0.1), doctest::Contains("damping"), invalid_input);
-  CHECK_THROWS_WITH_AS(contact::hertz<float>(std::numeric_limits<float>::infinity()), doctest::Contains("stiffness"), invalid_input);
+  CHECK_THROWS_WITH_AS(contact::linear_spring_dashpot<double>(0.0, 0.1),
+                       doctest::Contains("stiffness"), invalid_input);
+  CHECK_THROWS_WITH_AS(contact::linear_spring_dashpot<double>(-1e4, 0.1),
+                       doctest::Contains("stiffness"), invalid_input);
+  CHECK_THROWS_WITH_AS(contact::linear_spring_dashpot<double>(1e4, -0.1),
+                       doctest::Contains("damping"), invalid_input);
+  CHECK_THROWS_WITH_AS(contact::hertz<float>(std::numeric_limits<float>::infinity()),
+                       doctest::Contains("stiffness"), invalid_input);
   CHECK_THROWS_AS(damping::background_friction<double>(-0.1), invalid_input);
 }
 
@@ -48,13 +56,15 @@ TEST_CASE("a particle outside the box is refused at preparation, with its id and
   particles<double, 2> p;
   p.add_with_density({0.1, 1.2}, 1e-2, 20.0);
   granum::system sys(contact::linear_spring_dashpot<double>(1e4, 0.0),
-                     boundary::periodic_box<2>(vec<double, 2>{1.0, 1.0}), neighbor::verlet_list<2>{});
+                     boundary::periodic_box<2>(vec<double, 2>{1.0, 1.0}),
+                     neighbor::verlet_list<2>{});
   CHECK_THROWS_WITH_AS(sys.prepare(p), doctest::Contains("outside the box"), invalid_input);
 }
 
 TEST_CASE("non-finite or non-positive box lengths are refused") {
   const double inf = std::numeric_limits<double>::infinity();
-  CHECK_THROWS_WITH_AS(boundary::periodic_box<2>(vec<double, 2>{1.0, -1.0}), doctest::Contains("box length"), invalid_input);
+  CHECK_THROWS_WITH_AS(boundary::periodic_box<2>(vec<double, 2>{1.0, -1.0}),
+                       doctest::Contains("box length"), invalid_input);
   CHECK_THROWS_AS(boundary::periodic_box<3>(vec<double, 3>{1.0, 1.0, inf}), invalid_input);
 }
 
@@ -65,7 +75,8 @@ TEST_CASE("a run that explodes stops with status diverged and says why") {
   p.add_with_density({0.10, 0.1}, 1e-2, 20.0);
   p.add_with_density({0.11, 0.1}, 1e-2, 20.0);
   granum::system sys(contact::hertz<double>(1e9, 0.0),
-                     boundary::periodic_box<2>(vec<double, 2>{1.0, 1.0}), neighbor::verlet_list<2>{});
+                     boundary::periodic_box<2>(vec<double, 2>{1.0, 1.0}),
+                     neighbor::verlet_list<2>{});
   const auto r = integrate_steps(velocity_verlet{}, sys, p, 1e-3, 100);
   CHECK(r.status == run_status::diverged);
   CHECK(r.message.find("unstable") != std::string::npos);

@@ -5,10 +5,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "support.hpp"
 #include <granum/io/json.hpp>
 #include <granum/io/packing_csv.hpp>
 #include <granum/io/vtk.hpp>
+#include "support.hpp"
 
 using namespace granum;
 namespace fs = std::filesystem;
@@ -26,8 +26,8 @@ std::string write_text(const std::string& name, const std::string& text) {
 }
 }  // namespace
 
-TEST_CASE_TEMPLATE("packing files read back exactly, in id order", T, std::integral_constant<int, 2>,
-                   std::integral_constant<int, 3>) {
+TEST_CASE_TEMPLATE("packing files read back exactly, in id order", T,
+                   std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
   constexpr int D = T::value;
   auto p = testing::lattice_packing<double, D>(4, 0.01, 0.02, 0.2, 0.1, 0.3, 77);
   boundary::periodic_box<D> box(testing::cube<D>(4 * 0.02 * 0.98));

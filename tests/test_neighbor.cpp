@@ -73,8 +73,10 @@ TEST_CASE("a deformation that breaks the minimum image is refused with the reaso
   auto p = testing::lattice_packing<double, 2>(4, 0.01, 0.0, 0.0, 0.0, 0.0, 7);
   using protocol = boundary::pure_shear<2, boundary::linear_ramp>;
   // L_y = L_y0/(1 + g): shrinks from 0.08 m to 0.02 m, below twice the neighbour range
-  boundary::periodic_box<2, protocol> box(protocol(testing::cube<2>(0.08), boundary::linear_ramp{3.0, 0.01}));
-  granum::system sys(contact::linear_spring_dashpot<double>(1e4, 0.0), box, neighbor::verlet_list<2>{});
+  boundary::periodic_box<2, protocol> box(
+      protocol(testing::cube<2>(0.08), boundary::linear_ramp{3.0, 0.01}));
+  granum::system sys(contact::linear_spring_dashpot<double>(1e4, 0.0), box,
+                     neighbor::verlet_list<2>{});
   CHECK_THROWS_WITH_AS(integrate_steps(velocity_verlet{}, sys, p, 1e-5, 1000),
                        doctest::Contains("minimum image"), run_error);
 }

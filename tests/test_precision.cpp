@@ -4,8 +4,8 @@
 
 #include <cmath>
 
-#include "support.hpp"
 #include <granum/prepare/random_packing.hpp>
+#include "support.hpp"
 
 using namespace granum;
 
@@ -14,13 +14,15 @@ template <class S, int D>
 particles<S, D> convert(const particles<double, D>& p) {
   particles<S, D> q;
   for (std::size_t i = 0; i < p.size(); ++i)
-    q.add(p.positions()[i], S(p.radii()[i]), S(p.masses()[i]), p.velocities()[i].template cast<S>(), p.ids()[i]);
+    q.add(p.positions()[i], S(p.radii()[i]), S(p.masses()[i]), p.velocities()[i].template cast<S>(),
+          p.ids()[i]);
   return q;
 }
 
 template <class S, int D>
-std::vector<std::pair<double, double>> shear_stress(const particles<double, D>& start, const vec<double, D>& lengths,
-                                                    double k, double gamma_n) {
+std::vector<std::pair<double, double>> shear_stress(const particles<double, D>& start,
+                                                    const vec<double, D>& lengths, double k,
+                                                    double gamma_n) {
   auto p = convert<S, D>(start);
   using shear = boundary::pure_shear<D, boundary::one_sided_cosine>;
   const double dt = 1.3e-5;
@@ -46,7 +48,8 @@ TEST_CASE_TEMPLATE("float and double agree on the stress of a sheared packing", 
   o.seed = 21;
   MESSAGE("preparation seed " << o.seed);
   const double k = D == 2 ? 1e4 : 50.0, gamma_n = D == 2 ? 0.2938 : 0.002;
-  const auto pk = prepare::random_packing<double, D>(o, contact::linear_spring_dashpot<double>(k, gamma_n));
+  const auto pk =
+      prepare::random_packing<double, D>(o, contact::linear_spring_dashpot<double>(k, gamma_n));
   const auto in_double = shear_stress<double, D>(pk.particles, pk.box_lengths, k, gamma_n);
   const auto in_float = shear_stress<float, D>(pk.particles, pk.box_lengths, k, gamma_n);
   REQUIRE(in_double.size() == in_float.size());

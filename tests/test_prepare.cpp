@@ -4,8 +4,8 @@
 
 #include <cmath>
 
-#include "support.hpp"
 #include <granum/prepare/random_packing.hpp>
+#include "support.hpp"
 
 using namespace granum;
 
@@ -65,8 +65,7 @@ TEST_CASE("out-of-reach or malformed preparation requests are refused") {
   auto prepare2d = [&] { return prepare::random_packing<double, 2>(o, table1); };
   for (double phi : {0.0, -0.1, 1.0, 1.3}) {
     o.packing_fraction = phi;
-    CHECK_THROWS_WITH_AS(prepare2d(),
-                         doctest::Contains("packing fraction"), invalid_input);
+    CHECK_THROWS_WITH_AS(prepare2d(), doctest::Contains("packing fraction"), invalid_input);
   }
   o = small(100, 1);
   o.min_radius = -1e-3;
@@ -123,8 +122,11 @@ TEST_CASE_TEMPLATE("protocols: exact lengths at sample points, area conserved to
       const double phase = std::fmod(t, cycle) / cycle;
       const double lambda1 = 1 + g * (1 - std::cos(2 * std::numbers::pi * phase));
       CHECK(box1.lengths()[0] == doctest::Approx(l0[0] * lambda1).epsilon(1e-14));
-      CHECK(box2.lengths()[0] == doctest::Approx(l0[0] * (1 + g * std::sin(2 * std::numbers::pi * phase))).epsilon(1e-14));
-      CHECK(box3.lengths()[0] == doctest::Approx(l0[0] * (1 + g * std::min(1.0, t / cycle))).epsilon(1e-14));
+      CHECK(
+          box2.lengths()[0] ==
+          doctest::Approx(l0[0] * (1 + g * std::sin(2 * std::numbers::pi * phase))).epsilon(1e-14));
+      CHECK(box3.lengths()[0] ==
+            doctest::Approx(l0[0] * (1 + g * std::min(1.0, t / cycle))).epsilon(1e-14));
     }
   }
   // one cycle later the one-sided and symmetric boxes are back at their initial shape

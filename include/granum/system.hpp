@@ -50,9 +50,9 @@ struct system_options {
 
 /// Powers at one force evaluation [W].
 struct energy_flows {
-  double dashpot = 0;     ///< dissipated by the dashpots
-  double background = 0;  ///< dissipated by background friction
-  double box = 0;         ///< work rate of the box on the particles
+  double dashpot = 0;              ///< dissipated by the dashpots
+  double background = 0;           ///< dissipated by background friction
+  double box = 0;                  ///< work rate of the box on the particles
   bool excessive_overlap = false;  ///< some δ/(r_i + r_j) exceeded system::divergence_overlap
 };
 
@@ -80,7 +80,7 @@ struct contact_view {
 
 template <ContactLaw Law, class Boundary, class Search,
           class Damping = damping::no_background_friction>
-  requires HistoryFreeContactLaw<Law>
+requires HistoryFreeContactLaw<Law>
 class system {
  public:
   using law_type = Law;
@@ -115,7 +115,8 @@ class system {
   const Damping& damping() const noexcept { return damping_; }
   const system_options& options() const noexcept { return options_; }
   void set_threads(int threads) {
-    if (threads < 1) throw invalid_input(detail::concat("threads must be at least 1, got ", threads));
+    if (threads < 1)
+      throw invalid_input(detail::concat("threads must be at least 1, got ", threads));
     options_.threads = threads;
   }
 
@@ -126,9 +127,9 @@ class system {
     if (prepared_for_ != p.size()) {
       for (std::size_t i = 0; i < p.size(); ++i) {
         if (!box_.contains(p.positions()[i])) {
-          throw invalid_input(detail::concat("particle ", p.ids()[i], " at (", format(p.positions()[i]),
-                                             ") lies outside the box [0, L) with L = (",
-                                             format(box_.lengths()), ")"));
+          throw invalid_input(detail::concat(
+              "particle ", p.ids()[i], " at (", format(p.positions()[i]),
+              ") lies outside the box [0, L) with L = (", format(box_.lengths()), ")"));
         }
         for (int a = 0; a < dimension; ++a)
           require_finite("particle velocity", p.velocities()[i][a]);
@@ -189,9 +190,7 @@ class system {
   }
 
   /// E_pot = Σ_c φ(δ_c).
-  double potential_energy(const particles_type& p) const
-    requires ConservativeContactLaw<Law>
-  {
+  double potential_energy(const particles_type& p) const requires ConservativeContactLaw<Law> {
     double sum = 0;
     for_each_contact(p, [&](const contact_view<dimension>& c) { sum += c.energy; });
     return sum;
@@ -210,7 +209,8 @@ class system {
   /// The peculiar velocity of particle i, relative to the affine field.
   vec<double, dimension> peculiar_velocity(const particles_type& p, std::size_t i) const noexcept {
     vec<double, dimension> v = p.velocities()[i].template cast<double>();
-    if constexpr (!remaps_positions) v -= box_.strain_rate().cwiseProduct(box_.wrap(p.positions()[i]));
+    if constexpr (!remaps_positions)
+      v -= box_.strain_rate().cwiseProduct(box_.wrap(p.positions()[i]));
     return v;
   }
 
@@ -234,33 +234,33 @@ class system {
     const auto& radius = p.radii();
     const vec<double, dimension> l = box_.lengths();
     const bool full = !remaps_positions || options_.dashpot == dashpot_velocity::full;
-    search_.for_each_pair(0, 1, p, box_, [&](std::uint32_t i, std::uint32_t j,
-                                             const neighbor::image_shift<dimension>& m) {
-      const vec<double, dimension> r = x[i] - x[j] - neighbor::shift_vector<dimension>(m, l);
-      const double sum = double(radius[i]) + double(radius[j]);
-      const double d2 = r.squaredNorm();
-      if (!(d2 < sum * sum)) return;
-      contact_view<dimension> c;
-      c.i = i;
-      c.j = j;
-      c.branch = r;
-      c.distance = std::sqrt(d2);
-      c.normal = r / c.distance;
-      c.overlap = sum - c.distance;
-      double vn = c.normal.dot((v[i] - v[j]).template cast<double>());
-      if (full) vn += affine_normal_velocity(c.normal, c.distance, m);
-      c.overlap_rate = -vn;
-      const contact::normal_contact<scalar_type> nc{scalar_type(c.overlap),
-                                                    scalar_type(c.overlap_rate), radius[i],
-                                                    radius[j]};
-      c.force = double(law_.normal_force(nc));
-      c.elastic_force = double(law_.elastic_force(nc));
-      c.energy = 0;
-      c.stiffness = 0;
-      if constexpr (ConservativeContactLaw<Law>) c.energy = double(law_.energy(nc));
-      if constexpr (HessianContactLaw<Law>) c.stiffness = double(law_.stiffness(nc));
-      fn(c);
-    });
+    search_.for_each_pair(
+        0, 1, p, box_,
+        [&](std::uint32_t i, std::uint32_t j, const neighbor::image_shift<dimension>& m) {
+          const vec<double, dimension> r = x[i] - x[j] - neighbor::shift_vector<dimension>(m, l);
+          const double sum = double(radius[i]) + double(radius[j]);
+          const double d2 = r.squaredNorm();
+          if (!(d2 < sum * sum)) return;
+          contact_view<dimension> c;
+          c.i = i;
+          c.j = j;
+          c.branch = r;
+          c.distance = std::sqrt(d2);
+          c.normal = r / c.distance;
+          c.overlap = sum - c.distance;
+          double vn = c.normal.dot((v[i] - v[j]).template cast<double>());
+          if (full) vn += affine_normal_velocity(c.normal, c.distance, m);
+          c.overlap_rate = -vn;
+          const contact::normal_contact<scalar_type> nc{
+              scalar_type(c.overlap), scalar_type(c.overlap_rate), radius[i], radius[j]};
+          c.force = double(law_.normal_force(nc));
+          c.elastic_force = double(law_.elastic_force(nc));
+          c.energy = 0;
+          c.stiffness = 0;
+          if constexpr (ConservativeContactLaw<Law>) c.energy = double(law_.energy(nc));
+          if constexpr (HessianContactLaw<Law>) c.stiffness = double(law_.stiffness(nc));
+          fn(c);
+        });
   }
 
  private:
@@ -299,42 +299,43 @@ class system {
     const vec<S, D> length_rate = box_.length_rate().template cast<S>();
     double dashpot = 0, box_power = 0;
     bool excessive = false;
-    search_.for_each_pair(part, parts, p, box_, [&](std::uint32_t i, std::uint32_t j,
-                                                     const neighbor::image_shift<D>& m) {
-      vec<double, D> rd = x[i] - x[j];
-      for (int a = 0; a < D; ++a) rd[a] -= double(m[a]) * l[a];
-      const vec<S, D> r = rd.template cast<S>();
-      const S d2 = r.squaredNorm();
-      const S sum = radius[i] + radius[j];
-      if (!(d2 < sum * sum)) return;
-      const S distance = std::sqrt(d2);
-      const vec<S, D> n = r / distance;
-      contact::normal_contact<S> c{sum - distance, S(0), radius[i], radius[j]};
-      S un = 0;  // n·u, the affine part of the normal relative velocity
-      if constexpr (Law::is_dissipative || Track) {
-        if constexpr (remaps_positions) {
-          for (int a = 0; a < D; ++a) un += n[a] * n[a] * rate[a];
-          un *= distance;
-        } else {
-          for (int a = 0; a < D; ++a) un -= n[a] * S(m[a]) * length_rate[a];
-        }
-      }
-      if constexpr (Law::is_dissipative) {
-        S vn = n.dot(v[i] - v[j]);
-        if constexpr (DashpotFull) vn += un;
-        c.overlap_rate = -vn;
-      }
-      const S f = law_.normal_force(c);
-      const vec<S, D> fn = f * n;
-      force[i] += fn;
-      force[j] -= fn;
-      if constexpr (Track) {
-        const S elastic = law_.elastic_force(c);
-        dashpot += double((f - elastic) * c.overlap_rate);
-        box_power -= double((DashpotFull ? f : elastic) * un);
-        excessive |= c.overlap > S(divergence_overlap) * sum;
-      }
-    });
+    search_.for_each_pair(
+        part, parts, p, box_,
+        [&](std::uint32_t i, std::uint32_t j, const neighbor::image_shift<D>& m) {
+          vec<double, D> rd = x[i] - x[j];
+          for (int a = 0; a < D; ++a) rd[a] -= double(m[a]) * l[a];
+          const vec<S, D> r = rd.template cast<S>();
+          const S d2 = r.squaredNorm();
+          const S sum = radius[i] + radius[j];
+          if (!(d2 < sum * sum)) return;
+          const S distance = std::sqrt(d2);
+          const vec<S, D> n = r / distance;
+          contact::normal_contact<S> c{sum - distance, S(0), radius[i], radius[j]};
+          S un = 0;  // n·u, the affine part of the normal relative velocity
+          if constexpr (Law::is_dissipative || Track) {
+            if constexpr (remaps_positions) {
+              for (int a = 0; a < D; ++a) un += n[a] * n[a] * rate[a];
+              un *= distance;
+            } else {
+              for (int a = 0; a < D; ++a) un -= n[a] * S(m[a]) * length_rate[a];
+            }
+          }
+          if constexpr (Law::is_dissipative) {
+            S vn = n.dot(v[i] - v[j]);
+            if constexpr (DashpotFull) vn += un;
+            c.overlap_rate = -vn;
+          }
+          const S f = law_.normal_force(c);
+          const vec<S, D> fn = f * n;
+          force[i] += fn;
+          force[j] -= fn;
+          if constexpr (Track) {
+            const S elastic = law_.elastic_force(c);
+            dashpot += double((f - elastic) * c.overlap_rate);
+            box_power -= double((DashpotFull ? f : elastic) * un);
+            excessive |= c.overlap > S(divergence_overlap) * sum;
+          }
+        });
     flows.dashpot += dashpot;
     flows.box += box_power;
     flows.excessive_overlap = flows.excessive_overlap || excessive;
@@ -384,8 +385,10 @@ class system {
   void apply_background_friction(particles_type& p, energy_flows& flows) const {
     using S = scalar_type;
     const S gamma = damping_.coefficient;
-    const bool subtract_affine = !remaps_positions && damping_.frame == damping::reference_frame::affine;
-    const bool add_affine = remaps_positions && damping_.frame == damping::reference_frame::absolute;
+    const bool subtract_affine =
+        !remaps_positions && damping_.frame == damping::reference_frame::affine;
+    const bool add_affine =
+        remaps_positions && damping_.frame == damping::reference_frame::absolute;
     const auto& v = p.velocities();
     auto& force = p.forces();
     double power = 0;

@@ -52,14 +52,16 @@ inline scene<2> triangular_crystal(int nx, int ny, double r, double a) {
   s.lengths = vec<double, 2>(nx * a, ny * a * std::sqrt(3.0) / 2);
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i)
-      s.p.add_with_density(vec<double, 2>((i + 0.5 * (j % 2) + 0.25) * a, (j + 0.5) * a * std::sqrt(3.0) / 2),
-                           r, 20.0);
+      s.p.add_with_density(
+          vec<double, 2>((i + 0.5 * (j % 2) + 0.25) * a, (j + 0.5) * a * std::sqrt(3.0) / 2), r,
+          20.0);
   return s;
 }
 
 /// Moves every particle by a uniform random vector of size up to `amplitude` per component.
 template <int D>
-void jitter(particles<double, D>& p, const vec<double, D>& lengths, double amplitude, std::uint64_t seed) {
+void jitter(particles<double, D>& p, const vec<double, D>& lengths, double amplitude,
+            std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (auto& x : p.positions()) {

@@ -26,19 +26,22 @@ TEST_CASE("AQS stress follows slow dynamic shear (I ~ 1e-5) within 0.1 % of p") 
   const auto s = relaxed_packing(200, 0.86, 61);
   const double amplitude = 1e-3;
   const double m = 20.0 * ball_volume<2>(testing::min_radius);
-  const double dt = contact::collision_time(testing::stiffness, dashpot, contact::reduced_mass(m, m)) / 50;
+  const double dt =
+      contact::collision_time(testing::stiffness, dashpot, contact::reduced_mass(m, m)) / 50;
   const std::size_t steps = 200'000, samples = 10;
   const double duration = double(steps) * dt;
   using protocol = boundary::pure_shear<2, boundary::linear_ramp>;
   auto make_box = [&] {
-    return boundary::periodic_box<2, protocol>(protocol(s.lengths, boundary::linear_ramp{amplitude, duration}));
+    return boundary::periodic_box<2, protocol>(
+        protocol(s.lengths, boundary::linear_ramp{amplitude, duration}));
   };
   // dynamics with the seed's damping
   std::vector<double> p_dyn, tau_dyn;
   {
     auto p = s.p;
-    granum::system sys(contact::linear_spring_dashpot<double>(testing::stiffness, dashpot), make_box(),
-                       neighbor::verlet_list<2>{}, granum::damping::background_friction<double>(background));
+    granum::system sys(contact::linear_spring_dashpot<double>(testing::stiffness, dashpot),
+                       make_box(), neighbor::verlet_list<2>{},
+                       granum::damping::background_friction<double>(background));
     auto watch = [&](const auto& sy, const auto& q, const step_info& info) {
       if (info.step % (steps / samples) != 0) return;
       const auto sigma = observe::stress(sy, q);
@@ -51,15 +54,17 @@ TEST_CASE("AQS stress follows slow dynamic shear (I ~ 1e-5) within 0.1 % of p") 
   std::vector<double> p_aqs, tau_aqs;
   {
     auto p = s.p;
-    granum::system sys(contact::linear_spring_dashpot<double>(testing::stiffness, dashpot), make_box(),
-                       neighbor::verlet_list<2>{}, granum::damping::background_friction<double>(background));
+    granum::system sys(contact::linear_spring_dashpot<double>(testing::stiffness, dashpot),
+                       make_box(), neighbor::verlet_list<2>{},
+                       granum::damping::background_friction<double>(background));
     auto observer = [&](const auto& sy, const auto& q, std::size_t, const gm::minimize_result& r) {
       CHECK(r.converged());
       const auto sigma = observe::stress(sy, q);
       p_aqs.push_back(observe::pressure<2>(sigma));
       tau_aqs.push_back(observe::deviatoric_stress<2>(sigma));
     };
-    const auto r = gm::aqs(sys, p, samples, 1, gm::trust_region{}, gm::convergence::relative(1e-10), observer);
+    const auto r =
+        gm::aqs(sys, p, samples, 1, gm::trust_region{}, gm::convergence::relative(1e-10), observer);
     CHECK(r.status == run_status::completed);
     CHECK(sys.law().normal_damping == dashpot);  // restored
   }
@@ -67,10 +72,11 @@ TEST_CASE("AQS stress follows slow dynamic shear (I ~ 1e-5) within 0.1 % of p") 
   REQUIRE(p_dyn.size() == samples + 1);
   double worst = 0;
   for (std::size_t k = 0; k <= samples; ++k) {
-    worst = std::max({worst, std::abs(p_dyn[k] - p_aqs[k]) / p_aqs[k], std::abs(tau_dyn[k] - tau_aqs[k]) / p_aqs[k]});
+    worst = std::max({worst, std::abs(p_dyn[k] - p_aqs[k]) / p_aqs[k],
+                      std::abs(tau_dyn[k] - tau_aqs[k]) / p_aqs[k]});
   }
-  MESSAGE("p: " << p_aqs.front() << " -> " << p_aqs.back() << " N/m, τ: " << tau_aqs.front() << " -> "
-                << tau_aqs.back() << " N/m (AQS); dynamics τ end " << tau_dyn.back()
+  MESSAGE("p: " << p_aqs.front() << " -> " << p_aqs.back() << " N/m, τ: " << tau_aqs.front()
+                << " -> " << tau_aqs.back() << " N/m (AQS); dynamics τ end " << tau_dyn.back()
                 << "; worst |Δp|, |Δτ| over p = " << worst);
   CHECK(tau_aqs.back() > tau_aqs.front());
   CHECK(worst < 1e-3);
@@ -83,9 +89,10 @@ TEST_CASE("elastic moduli from the Hessian = stress change of a small AQS step /
   auto p0 = s.p;
   REQUIRE(gm::minimize(sys0, p0, gm::trust_region{}, gm::convergence::relative(1e-12)).converged());
   const auto moduli = gm::elastic_moduli(sys0, p0);
-  MESSAGE("B = " << moduli.bulk_modulus_B << " N/m (affine " << moduli.affine_bulk_modulus_B << "), G = "
-                 << moduli.shear_modulus_G << " N/m (affine " << moduli.affine_shear_modulus_G << "), p = "
-                 << moduli.pressure << " N/m, CG iterations " << moduli.cg_iterations);
+  MESSAGE("B = " << moduli.bulk_modulus_B << " N/m (affine " << moduli.affine_bulk_modulus_B
+                 << "), G = " << moduli.shear_modulus_G << " N/m (affine "
+                 << moduli.affine_shear_modulus_G << "), p = " << moduli.pressure
+                 << " N/m, CG iterations " << moduli.cg_iterations);
   REQUIRE(moduli.converged);
   CHECK(moduli.shear_modulus_G > 0);
   CHECK(moduli.shear_modulus_G < moduli.affine_shear_modulus_G);
@@ -95,9 +102,10 @@ TEST_CASE("elastic moduli from the Hessian = stress change of a small AQS step /
   {
     using protocol = boundary::pure_shear<2, boundary::linear_ramp>;
     auto p = p0;
-    granum::system sys(contact::linear_spring_dashpot<double>(testing::stiffness, dashpot),
-                       boundary::periodic_box<2, protocol>(protocol(s.lengths, boundary::linear_ramp{h, 1.0})),
-                       neighbor::verlet_list<2>{});
+    granum::system sys(
+        contact::linear_spring_dashpot<double>(testing::stiffness, dashpot),
+        boundary::periodic_box<2, protocol>(protocol(s.lengths, boundary::linear_ramp{h, 1.0})),
+        neighbor::verlet_list<2>{});
     std::vector<double> tau, gamma, pressure;
     auto observer = [&](const auto& sy, const auto& q, std::size_t, const gm::minimize_result& r) {
       REQUIRE(r.converged());
@@ -108,10 +116,13 @@ TEST_CASE("elastic moduli from the Hessian = stress change of a small AQS step /
     };
     gm::aqs(sys, p, 1, 1, gm::trust_region{}, gm::convergence::relative(1e-12), observer);
     const double g_step = 0.5 * (tau[1] - tau[0]) / (gamma[1] - gamma[0]);
-    MESSAGE("AQS step: G = " << g_step << " N/m, dp/dγ = " << (pressure[1] - pressure[0]) / (gamma[1] - gamma[0]));
+    MESSAGE("AQS step: G = " << g_step << " N/m, dp/dγ = "
+                             << (pressure[1] - pressure[0]) / (gamma[1] - gamma[0]));
     CHECK(moduli.shear_modulus_G == doctest::Approx(g_step).epsilon(2e-3));
-    CHECK(moduli.dpressure_dshear == doctest::Approx((pressure[1] - pressure[0]) / (gamma[1] - gamma[0]))
-                                         .scale(moduli.shear_modulus_G).epsilon(2e-3));
+    CHECK(moduli.dpressure_dshear ==
+          doctest::Approx((pressure[1] - pressure[0]) / (gamma[1] - gamma[0]))
+              .scale(moduli.shear_modulus_G)
+              .epsilon(2e-3));
   }
   // isotropic compression: L → L e^{−h}, ε_v = 2h
   {

@@ -72,7 +72,8 @@ void check_two_disks(const Law& law) {
   particles<double, D> p;
   p.add_with_density(centre + 0.5 * d * direction, r, 20.0);
   p.add_with_density(centre - 0.5 * d * direction, r, 20.0);
-  granum::system sys(law, boundary::periodic_box<D>(vec<double, D>::Constant(0.1)), neighbor::all_pairs{});
+  granum::system sys(law, boundary::periodic_box<D>(vec<double, D>::Constant(0.1)),
+                     neighbor::all_pairs{});
   sys.prepare(p);
   const contact::normal_contact<double> c{2 * r - d, 0.0, r, r};
   const double kappa = law.stiffness(c), f = law.elastic_force(c);
@@ -95,7 +96,8 @@ void check_two_disks(const Law& law) {
 
 TEST_CASE_TEMPLATE("Hessian-vector product and assembled Hessian = −∂F/∂x, harmonic", T,
                    std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
-  check_hessian<T::value>(contact::linear_spring_dashpot<double>(testing::stiffness, 0.3), 21 + T::value);
+  check_hessian<T::value>(contact::linear_spring_dashpot<double>(testing::stiffness, 0.3),
+                          21 + T::value);
 }
 
 TEST_CASE_TEMPLATE("Hessian-vector product and assembled Hessian = −∂F/∂x, Hertz", T,

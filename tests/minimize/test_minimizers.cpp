@@ -29,16 +29,18 @@ struct force_only_law {
 };
 using force_only_system =
     granum::system<force_only_law, boundary::periodic_box<2>, neighbor::verlet_list<2>>;
-using harmonic_system = granum::system<contact::linear_spring_dashpot<double>, boundary::periodic_box<2>,
-                                       neighbor::verlet_list<2>>;
+using harmonic_system = granum::system<contact::linear_spring_dashpot<double>,
+                                       boundary::periodic_box<2>, neighbor::verlet_list<2>>;
 static_assert(ForceSystem<force_only_system> && !EnergySystem<force_only_system>);
 static_assert(HessianSystem<harmonic_system>);
 static_assert(Minimizer<gm::fire2, force_only_system> && Minimizer<gm::fire, force_only_system>);
 static_assert(!Minimizer<gm::trust_region, force_only_system>);
 static_assert(!Minimizer<gm::gradient_descent, force_only_system>);
 static_assert(!Minimizer<gm::nonlinear_cg, force_only_system>);
-static_assert(Minimizer<gm::trust_region, harmonic_system> && Minimizer<gm::gradient_descent, harmonic_system>);
-static_assert(Minimizer<gm::nonlinear_cg, harmonic_system> && Minimizer<gm::fire2, harmonic_system>);
+static_assert(Minimizer<gm::trust_region, harmonic_system> &&
+              Minimizer<gm::gradient_descent, harmonic_system>);
+static_assert(Minimizer<gm::nonlinear_cg, harmonic_system> &&
+              Minimizer<gm::fire2, harmonic_system>);
 #if GRANUM_HAS_LBFGSPP
 static_assert(Minimizer<gm::lbfgs, harmonic_system> && !Minimizer<gm::lbfgs, force_only_system>);
 #endif
@@ -57,10 +59,10 @@ void check_crystal(const Solver& solver) {
         }()) <= 1e-12 * testing::stiffness * overlap);
   testing::jitter<2>(s.p, s.lengths, 0.3 * overlap, 3);
   const auto result = gm::minimize(sys, s.p, solver, gm::convergence::relative(1e-10));
-  MESSAGE(std::string(Solver::name) << ": crystal " << std::string(to_string(result.status)) << " in " << result.iterations
-                       << " iterations, " << result.force_evaluations << " forces, "
-                       << result.hessian_vector_products << " Hessian products, residual "
-                       << result.residual);
+  MESSAGE(std::string(Solver::name)
+          << ": crystal " << std::string(to_string(result.status)) << " in " << result.iterations
+          << " iterations, " << result.force_evaluations << " forces, "
+          << result.hessian_vector_products << " Hessian products, residual " << result.residual);
   REQUIRE(result.converged());
   CHECK(result.residual <= 1e-10);
   CHECK(result.contacts == 3 * s.p.size());
@@ -76,12 +78,12 @@ void check_random_packing(const Solver& solver, std::size_t max_iterations) {
   gm::convergence c = gm::convergence::relative(1e-10);
   c.max_iterations = max_iterations;
   const auto result = gm::minimize(sys, s.p, solver, c);
-  MESSAGE(std::string(Solver::name) << ": random packing " << std::string(to_string(result.status)) << " in "
-                       << result.iterations << " iterations, " << result.force_evaluations
-                       << " forces, " << result.hessian_vector_products
-                       << " Hessian products, residual " << result.residual << ", E = "
-                       << result.energy << " J, list rebuilds " << sys.search().rebuild_count()
-                       << (result.message.empty() ? "" : ", ") << result.message);
+  MESSAGE(std::string(Solver::name)
+          << ": random packing " << std::string(to_string(result.status)) << " in "
+          << result.iterations << " iterations, " << result.force_evaluations << " forces, "
+          << result.hessian_vector_products << " Hessian products, residual " << result.residual
+          << ", E = " << result.energy << " J, list rebuilds " << sys.search().rebuild_count()
+          << std::string(result.message.empty() ? "" : ", ") << result.message);
   REQUIRE(result.converged());
   CHECK(result.residual <= 1e-10);
   // the result is what the particles hold: recompute
@@ -107,7 +109,8 @@ void check_monotone(const Solver& solver) {
     ++count;
   });
   const auto result = solver.run(l, gm::convergence::relative(1e-10));
-  MESSAGE(std::string(Solver::name) << ": " << count << " iterations observed, energy rose " << rises << " times");
+  MESSAGE(std::string(Solver::name)
+          << ": " << count << " iterations observed, energy rose " << rises << " times");
   CHECK(result.converged());
   CHECK(count > 10);
   CHECK(rises == 0);
@@ -160,11 +163,13 @@ TEST_CASE("all minimisers reach the same energy on a stable packing") {
     auto local = make_system<2>(sys.boundary().lengths());
     const auto r = gm::minimize(local, p, solver, gm::convergence::relative(1e-10));
     REQUIRE(r.converged());
-    MESSAGE(std::string(gm::name(solver)) << ": E − E_ref = " << r.energy - reference << " J (E_ref = " << reference
-                             << " J) in " << r.force_evaluations << " forces");
+    MESSAGE(std::string(gm::name(solver))
+            << ": E − E_ref = " << r.energy - reference << " J (E_ref = " << reference << " J) in "
+            << r.force_evaluations << " forces");
     CHECK(r.energy == doctest::Approx(reference).epsilon(1e-10));
   };
-  for (const char* name : {"fire", "fire2", "cg", "trust-region", "gradient-descent"}) run(gm::make_minimizer(name));
+  for (const char* name : {"fire", "fire2", "cg", "trust-region", "gradient-descent"})
+    run(gm::make_minimizer(name));
 #if GRANUM_HAS_LBFGSPP
   run(gm::make_minimizer("lbfgs"));
 #endif
@@ -173,9 +178,7 @@ TEST_CASE("all minimisers reach the same energy on a stable packing") {
 
 TEST_CASE("Steihaug CG: interior Newton step, boundary, negative curvature") {
   using F = gm::field<2>;
-  auto with = [](const Eigen::Matrix2d& h) {
-    return [h](const F& v, F& out) { out = h * v; };
-  };
+  auto with = [](const Eigen::Matrix2d& h) { return [h](const F& v, F& out) { out = h * v; }; };
   gm::steihaug_workspace<2> w;
   F s;
   F g(2, 1);
@@ -219,10 +222,13 @@ TEST_CASE("Steihaug CG: interior Newton step, boundary, negative curvature") {
 
 TEST_CASE("a minimiser that needs an energy is refused at run time by the solver choice") {
   auto s = testing::random_disks<2>(40, 0.85, 49);
-  force_only_system sys(force_only_law{}, boundary::periodic_box<2>(s.lengths), neighbor::verlet_list<2>{});
+  force_only_system sys(force_only_law{}, boundary::periodic_box<2>(s.lengths),
+                        neighbor::verlet_list<2>{});
   CHECK_THROWS_AS(gm::minimize(sys, s.p, gm::make_minimizer("trust-region")), invalid_input);
-  const auto r = gm::minimize(sys, s.p, gm::make_minimizer("fire2"), gm::convergence::relative(1e-10));
+  const auto r =
+      gm::minimize(sys, s.p, gm::make_minimizer("fire2"), gm::convergence::relative(1e-10));
   CHECK(r.converged());
   CHECK(std::isnan(r.energy));
-  CHECK_THROWS_AS(gm::minimize(sys, s.p, gm::fire2{}, gm::convergence::energy_change(1e-12)), invalid_input);
+  CHECK_THROWS_AS(gm::minimize(sys, s.p, gm::fire2{}, gm::convergence::energy_change(1e-12)),
+                  invalid_input);
 }

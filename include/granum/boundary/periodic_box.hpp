@@ -2,7 +2,8 @@
 // A fully periodic orthorhombic box whose lengths follow a deformation protocol.
 //
 // Two drives (SPEC §2):
-//   affine_remap  (default) each change of the box maps every position affinely, x_α ← x_α L'_α/L_α;
+//   affine_remap  (default) each change of the box maps every position affinely, x_α ← x_α
+//   L'_α/L_α;
 //                 stored velocities are peculiar (relative to the affine field ε̇ ⊙ x);
 //   images_only   positions are left alone and only the periodic images move with the box, so
 //                 the packing is dragged by its boundary; stored velocities are absolute.
@@ -28,7 +29,7 @@ struct images_only {
 };
 
 template <int D, class Protocol = fixed_shape<D>, class DriveT = affine_remap>
-  requires Dimension<D> && DeformationProtocol<Protocol, D> && Drive<DriveT>
+requires Dimension<D> && DeformationProtocol<Protocol, D> && Drive<DriveT>
 class periodic_box {
  public:
   static constexpr int dimension = D;
@@ -44,8 +45,7 @@ class periodic_box {
   }
 
   /// A box of fixed lengths.
-  explicit periodic_box(const lengths_type& lengths)
-    requires std::same_as<Protocol, fixed_shape<D>>
+  explicit periodic_box(const lengths_type& lengths) requires std::same_as<Protocol, fixed_shape<D>>
       : periodic_box(fixed_shape<D>{lengths}) {}
 
   const lengths_type& lengths() const noexcept { return lengths_; }
@@ -101,8 +101,10 @@ class periodic_box {
   static void check_lengths(const lengths_type& l, double t) {
     for (int a = 0; a < D; ++a) {
       if (!std::isfinite(l[a]) || !(l[a] > 0)) {
-        throw invalid_input(detail::concat("box length along axis ", a, " must be finite and "
-                                           "positive, the protocol gives ", l[a], " at t = ", t));
+        throw invalid_input(detail::concat("box length along axis ", a,
+                                           " must be finite and "
+                                           "positive, the protocol gives ",
+                                           l[a], " at t = ", t));
       }
     }
   }

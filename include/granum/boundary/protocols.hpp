@@ -69,8 +69,8 @@ struct pure_shear {
       : initial_lengths(lengths), shape(std::move(s)), third(t) {
     for (int a = 0; a < D; ++a) require_positive("initial box length", lengths[a]);
     if (!(shape.period() > 0) || !std::isfinite(shape.period())) {
-      throw invalid_input(detail::concat("protocol period must be finite and positive, got ",
-                                         shape.period()));
+      throw invalid_input(
+          detail::concat("protocol period must be finite and positive, got ", shape.period()));
     }
   }
 

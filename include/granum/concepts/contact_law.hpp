@@ -25,7 +25,8 @@
 namespace granum {
 
 template <class L>
-concept ContactLaw = requires(const L& law, const contact::normal_contact<typename L::scalar_type>& c) {
+concept ContactLaw = requires(const L& law,
+                              const contact::normal_contact<typename L::scalar_type>& c) {
   typename L::scalar_type;
   typename L::history_type;
   { L::is_dissipative } -> std::convertible_to<bool>;
@@ -34,17 +35,16 @@ concept ContactLaw = requires(const L& law, const contact::normal_contact<typena
 };
 
 template <class L>
-concept ConservativeContactLaw =
-    ContactLaw<L> && requires(const L& law, const contact::normal_contact<typename L::scalar_type>& c) {
-      { law.energy(c) } -> std::same_as<typename L::scalar_type>;
-    };
+concept ConservativeContactLaw = ContactLaw<L> &&
+    requires(const L& law, const contact::normal_contact<typename L::scalar_type>& c) {
+  { law.energy(c) } -> std::same_as<typename L::scalar_type>;
+};
 
 template <class L>
-concept HessianContactLaw =
-    ConservativeContactLaw<L> &&
+concept HessianContactLaw = ConservativeContactLaw<L> &&
     requires(const L& law, const contact::normal_contact<typename L::scalar_type>& c) {
-      { law.stiffness(c) } -> std::same_as<typename L::scalar_type>;
-    };
+  { law.stiffness(c) } -> std::same_as<typename L::scalar_type>;
+};
 
 template <class L>
 concept StabilityBoundedLaw = ContactLaw<L> && requires(const L& law) {
@@ -53,6 +53,7 @@ concept StabilityBoundedLaw = ContactLaw<L> && requires(const L& law) {
 
 /// Laws without per-contact history: the only kind the normal-force system loop carries.
 template <class L>
-concept HistoryFreeContactLaw = ContactLaw<L> && std::same_as<typename L::history_type, contact::no_history>;
+concept HistoryFreeContactLaw =
+    ContactLaw<L> && std::same_as<typename L::history_type, contact::no_history>;
 
 }  // namespace granum

@@ -36,13 +36,12 @@ constexpr bool provides() {
 }
 
 template <class M, class Sys>
-concept Minimizer =
-    ForceSystem<Sys> &&
+concept Minimizer = ForceSystem<Sys> &&
     requires(const M& m, minimize::landscape<Sys>& l, const minimize::convergence& c) {
-      { M::name } -> std::convertible_to<const char*>;
-      { M::needs } -> std::convertible_to<minimize::requirement>;
-      requires provides<Sys, M::needs>();
-      { m.run(l, c) } -> std::same_as<minimize::minimize_result>;
-    };
+  { M::name } -> std::convertible_to<const char*>;
+  { M::needs } -> std::convertible_to<minimize::requirement>;
+  requires provides<Sys, M::needs>();
+  { m.run(l, c) } -> std::same_as<minimize::minimize_result>;
+};
 
 }  // namespace granum

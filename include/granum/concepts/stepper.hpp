@@ -20,8 +20,8 @@ struct step_info;
 enum class observer_action;
 
 template <class St, class Sys>
-concept Stepper = ForceSystem<Sys> && requires(const St& st, Sys& sys, typename Sys::particles_type& p,
-                                               double t, double dt) {
+concept Stepper = ForceSystem<Sys> &&
+    requires(const St& st, Sys& sys, typename Sys::particles_type& p, double t, double dt) {
   { st.do_step(sys, p, t, dt) } -> std::convertible_to<double>;
 };
 
@@ -29,8 +29,11 @@ template <class Obs, class Sys>
 concept Observer = requires(Obs& obs, const Sys& sys, const typename Sys::particles_type& p,
                             const step_info& info) {
   obs(sys, p, info);
-} && (std::is_void_v<std::invoke_result_t<Obs&, const Sys&, const typename Sys::particles_type&, const step_info&>> ||
-      std::same_as<std::invoke_result_t<Obs&, const Sys&, const typename Sys::particles_type&, const step_info&>,
-                   observer_action>);
+}
+&&(std::is_void_v<std::invoke_result_t<Obs&, const Sys&, const typename Sys::particles_type&,
+                                       const step_info&>> ||
+   std::same_as<std::invoke_result_t<Obs&, const Sys&, const typename Sys::particles_type&,
+                                     const step_info&>,
+                observer_action>);
 
 }  // namespace granum

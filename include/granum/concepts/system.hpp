@@ -33,13 +33,14 @@ concept ForceSystem = requires(Sys& sys, typename Sys::particles_type& p, double
   sys.search();
   sys.compute_forces(p);
   sys.advance_to(t, p);
-} && ContactLaw<typename Sys::law_type>;
+}
+&&ContactLaw<typename Sys::law_type>;
 
 template <class Sys>
 concept EnergySystem = ForceSystem<Sys> && ConservativeContactLaw<typename Sys::law_type> &&
-                       requires(const Sys& sys, const typename Sys::particles_type& p) {
-                         { sys.potential_energy(p) } -> std::convertible_to<double>;
-                       };
+    requires(const Sys& sys, const typename Sys::particles_type& p) {
+  { sys.potential_energy(p) } -> std::convertible_to<double>;
+};
 
 template <class Sys>
 concept HessianSystem = EnergySystem<Sys> && HessianContactLaw<typename Sys::law_type>;

@@ -33,7 +33,9 @@ struct linear_spring_dashpot {
     return normal_stiffness * c.overlap + normal_damping * c.overlap_rate;
   }
   /// Conservative part φ'(δ).
-  S elastic_force(const normal_contact<S>& c) const noexcept { return normal_stiffness * c.overlap; }
+  S elastic_force(const normal_contact<S>& c) const noexcept {
+    return normal_stiffness * c.overlap;
+  }
   /// φ(δ) = k δ²/2.
   S energy(const normal_contact<S>& c) const noexcept {
     return S(0.5) * normal_stiffness * c.overlap * c.overlap;

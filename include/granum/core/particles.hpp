@@ -15,7 +15,7 @@
 namespace granum {
 
 template <Scalar S, int D>
-  requires Dimension<D>
+requires Dimension<D>
 class particles {
  public:
   using scalar_type = S;
@@ -26,8 +26,8 @@ class particles {
   particles() = default;
 
   /// Adds a particle of radius r and mass m at x with velocity v; returns its index.
-  std::size_t add(const position_type& x, S radius, S mass, const vector_type& v = vector_type::Zero(),
-                  std::int64_t id = -1) {
+  std::size_t add(const position_type& x, S radius, S mass,
+                  const vector_type& v = vector_type::Zero(), std::int64_t id = -1) {
     for (int a = 0; a < D; ++a) require_finite("particle position", x[a]);
     for (int a = 0; a < D; ++a) require_finite("particle velocity", v[a]);
     require_positive("particle radius", radius);

@@ -17,11 +17,16 @@ enum class run_status {
 
 inline const char* to_string(run_status s) noexcept {
   switch (s) {
-    case run_status::completed: return "completed";
-    case run_status::stopped: return "stopped";
-    case run_status::diverged: return "diverged";
-    case run_status::converged: return "converged";
-    case run_status::not_converged: return "not_converged";
+    case run_status::completed:
+      return "completed";
+    case run_status::stopped:
+      return "stopped";
+    case run_status::diverged:
+      return "diverged";
+    case run_status::converged:
+      return "converged";
+    case run_status::not_converged:
+      return "not_converged";
   }
   return "unknown";
 }

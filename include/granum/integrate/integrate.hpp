@@ -60,9 +60,9 @@ auto stop_when(Pred pred) {
 
 /// Runs `steps` steps of size dt from the system's current time.
 template <class St, ForceSystem System, class... Observers>
-  requires Stepper<St, System> && (Observer<std::remove_cvref_t<Observers>, System> && ...)
-run_result integrate_steps(const St& stepper, System& sys, typename System::particles_type& p,
-                           double dt, std::size_t steps, Observers&&... observers) {
+requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>&&...)run_result
+    integrate_steps(const St& stepper, System& sys, typename System::particles_type& p, double dt,
+                    std::size_t steps, Observers&&... observers) {
   run_result result;
   result.warnings = check_time_step(sys.law(), p, dt);
   sys.prepare(p);
@@ -71,7 +71,8 @@ run_result integrate_steps(const St& stepper, System& sys, typename System::part
   auto observe = [&](std::size_t n, double t) {
     [[maybe_unused]] const step_info info{n, t, dt};
     bool stop = false;
-    ((stop = (detail::call_observer(observers, sys, p, info) == observer_action::stop) || stop), ...);
+    ((stop = (detail::call_observer(observers, sys, p, info) == observer_action::stop) || stop),
+     ...);
     return stop;
   };
   if (observe(0, t0)) {
@@ -93,9 +94,10 @@ run_result integrate_steps(const St& stepper, System& sys, typename System::part
     }
     if (sys.options().track_energy && sys.flows().excessive_overlap) {
       result.status = run_status::diverged;
-      result.message = detail::concat(
-          "the run went unstable at step ", n + 1, " (t = ", t_next, " s): an overlap reached ",
-          sys.max_relative_overlap(p), " of the contact distance (limit ", System::divergence_overlap, ")");
+      result.message =
+          detail::concat("the run went unstable at step ", n + 1, " (t = ", t_next,
+                         " s): an overlap reached ", sys.max_relative_overlap(p),
+                         " of the contact distance (limit ", System::divergence_overlap, ")");
       return result;
     }
     if (observe(n + 1, t_next)) {

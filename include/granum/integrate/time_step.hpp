@@ -39,23 +39,24 @@ std::vector<std::string> check_time_step(const Law& law, const Particles& p, dou
     const double k = double(law.stability_stiffness());
     const double limit = contact::stability_limit(k, mass);
     if (!(dt < limit)) {
-      throw invalid_input(detail::concat(
-          "time step ", dt, " s is at or above the stability limit 2/ω₀ = ", limit,
-          " s of velocity Verlet (ω₀ = sqrt(k/m*), k = ", k, " N/m, lightest pair m* = ", mass,
-          " kg)"));
+      throw invalid_input(detail::concat("time step ", dt,
+                                         " s is at or above the stability limit 2/ω₀ = ", limit,
+                                         " s of velocity Verlet (ω₀ = sqrt(k/m*), k = ", k,
+                                         " N/m, lightest pair m* = ", mass, " kg)"));
     }
     if constexpr (requires { law.normal_damping; }) {
       const double damping = double(law.normal_damping);
       if (contact::is_overdamped(k, damping, mass)) {
-        warnings.push_back(detail::concat(
-            "the contact law is overdamped for the lightest pair: damping ", damping,
-            " N s/m reaches the critical value ", 2 * std::sqrt(k * mass),
-            " N s/m, so such pairs do not bounce"));
+        warnings.push_back(
+            detail::concat("the contact law is overdamped for the lightest pair: damping ", damping,
+                           " N s/m reaches the critical value ", 2 * std::sqrt(k * mass),
+                           " N s/m, so such pairs do not bounce"));
       } else {
         const double tc = contact::collision_time(k, damping, mass);
         if (dt > tc / 10) {
-          warnings.push_back(detail::concat("time step ", dt, " s is above t_c/10 = ", tc / 10,
-                                            " s of the lightest pair; contacts are poorly resolved"));
+          warnings.push_back(
+              detail::concat("time step ", dt, " s is above t_c/10 = ", tc / 10,
+                             " s of the lightest pair; contacts are poorly resolved"));
         }
       }
     }

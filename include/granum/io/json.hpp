@@ -60,7 +60,8 @@ class json {
       out << dump(2) << '\n';
       if (!out) throw run_error("writing '" + temporary + "' failed");
     }
-    if (std::rename(temporary.c_str(), path.c_str()) != 0) throw run_error("cannot rename '" + temporary + "'");
+    if (std::rename(temporary.c_str(), path.c_str()) != 0)
+      throw run_error("cannot rename '" + temporary + "'");
   }
 
  private:
@@ -92,10 +93,18 @@ class json {
     out += '"';
     for (char c : s) {
       switch (c) {
-        case '"': out += "\\\""; break;
-        case '\\': out += "\\\\"; break;
-        case '\n': out += "\\n"; break;
-        case '\t': out += "\\t"; break;
+        case '"':
+          out += "\\\"";
+          break;
+        case '\\':
+          out += "\\\\";
+          break;
+        case '\n':
+          out += "\\n";
+          break;
+        case '\t':
+          out += "\\t";
+          break;
         default:
           if (static_cast<unsigned char>(c) < 0x20) {
             char buffer[8];
@@ -110,7 +119,8 @@ class json {
   }
 
   void write(std::string& out, int indent, int depth) const {
-    const std::string pad = indent ? "\n" + std::string(std::size_t(indent * (depth + 1)), ' ') : "";
+    const std::string pad =
+        indent ? "\n" + std::string(std::size_t(indent * (depth + 1)), ' ') : "";
     const std::string close = indent ? "\n" + std::string(std::size_t(indent * depth), ' ') : "";
     if (const auto* d = std::get_if<double>(&value_)) {
       if (!std::isfinite(*d)) {

@@ -92,7 +92,8 @@ packing_file<S, D> read_packing(const std::string& path, double density) {
                             " lengths (is this a " + std::to_string(D) + "D packing?)");
       }
       out.box_lengths[a] = detail::parse_number(value, where(number));
-      if (!(out.box_lengths[a] > 0)) throw invalid_input(where(number) + ": box lengths must be positive");
+      if (!(out.box_lengths[a] > 0))
+        throw invalid_input(where(number) + ": box lengths must be positive");
     }
     std::string extra;
     if (box >> extra) {
@@ -142,11 +143,13 @@ packing_file<S, D> read_packing(const std::string& path, double density) {
                             fields[std::size_t(position_columns[a])] + " is not in [0, " +
                             detail::exact(out.box_lengths[a]) + ")");
       }
-      if (has_velocity) v[a] = S(detail::parse_number(fields[std::size_t(velocity_columns[a])], where(number)));
+      if (has_velocity)
+        v[a] = S(detail::parse_number(fields[std::size_t(velocity_columns[a])], where(number)));
     }
     const double radius = detail::parse_number(fields[std::size_t(radius_column)], where(number));
     if (!(radius > 0)) {
-      throw invalid_input(where(number) + ": radius must be positive, got " + fields[std::size_t(radius_column)]);
+      throw invalid_input(where(number) + ": radius must be positive, got " +
+                          fields[std::size_t(radius_column)]);
     }
     std::int64_t id = std::int64_t(out.particles.size());
     if (id_column >= 0) {
@@ -193,7 +196,8 @@ void write_packing(const std::string& path, const Particles& p, const Box& box) 
     }
     if (!out) throw run_error("writing '" + temporary + "' failed");
   }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0) throw run_error("cannot rename '" + temporary + "' to '" + path + "'");
+  if (std::rename(temporary.c_str(), path.c_str()) != 0)
+    throw run_error("cannot rename '" + temporary + "' to '" + path + "'");
 }
 
 }  // namespace granum::io

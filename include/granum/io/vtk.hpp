@@ -22,22 +22,30 @@ void write_vtu(const std::string& path, const Particles& p, const Box& box) {
   auto vector3 = [&](auto get) {
     for (std::size_t i = 0; i < n; ++i) {
       const auto v = get(i);
-      for (int a = 0; a < 3; ++a) out << (a < D ? detail::exact(double(v[a])) : std::string("0")) << (a < 2 ? " " : "\n");
+      for (int a = 0; a < 3; ++a)
+        out << (a < D ? detail::exact(double(v[a])) : std::string("0")) << (a < 2 ? " " : "\n");
     }
   };
-  out << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
-      << "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" << n << "\" NumberOfCells=\"" << n << "\">\n"
-      << "<PointData Scalars=\"radius\">\n<DataArray type=\"Float64\" Name=\"radius\" format=\"ascii\">\n";
+  out << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" "
+         "byte_order=\"LittleEndian\">\n"
+      << "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" << n << "\" NumberOfCells=\"" << n
+      << "\">\n"
+      << "<PointData Scalars=\"radius\">\n<DataArray type=\"Float64\" Name=\"radius\" "
+         "format=\"ascii\">\n";
   for (std::size_t i = 0; i < n; ++i) out << detail::exact(double(p.radii()[i])) << '\n';
   out << "</DataArray>\n<DataArray type=\"Int64\" Name=\"id\" format=\"ascii\">\n";
   for (std::size_t i = 0; i < n; ++i) out << p.ids()[i] << '\n';
-  out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+  out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" "
+         "format=\"ascii\">\n";
   vector3([&](std::size_t i) { return p.velocities()[i]; });
-  out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"force\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+  out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"force\" NumberOfComponents=\"3\" "
+         "format=\"ascii\">\n";
   vector3([&](std::size_t i) { return p.forces()[i]; });
-  out << "</DataArray>\n</PointData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+  out << "</DataArray>\n</PointData>\n<Points>\n<DataArray type=\"Float64\" "
+         "NumberOfComponents=\"3\" format=\"ascii\">\n";
   vector3([&](std::size_t i) { return box.wrap(p.positions()[i]); });
-  out << "</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
+  out << "</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" "
+         "format=\"ascii\">\n";
   for (std::size_t i = 0; i < n; ++i) out << i << '\n';
   out << "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
   for (std::size_t i = 0; i < n; ++i) out << i + 1 << '\n';
@@ -48,7 +56,8 @@ void write_vtu(const std::string& path, const Particles& p, const Box& box) {
 }
 
 /// A ParaView collection of snapshots (file name relative to the .pvd, time).
-inline void write_pvd(const std::string& path, const std::vector<std::pair<std::string, double>>& snapshots) {
+inline void write_pvd(const std::string& path,
+                      const std::vector<std::pair<std::string, double>>& snapshots) {
   std::ofstream out(path);
   if (!out) throw run_error("cannot write '" + path + "'");
   out << "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n";

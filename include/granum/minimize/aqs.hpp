@@ -35,12 +35,14 @@ struct aqs_options {
 struct aqs_result {
   run_status status = run_status::completed;  ///< completed, stopped or not_converged
   std::string message;
-  std::size_t steps = 0;  ///< strain steps taken
+  std::size_t steps = 0;         ///< strain steps taken
   std::size_t failed_steps = 0;  ///< steps whose minimisation did not converge
   std::size_t iterations = 0;
   std::size_t force_evaluations = 0;
   std::size_t hessian_vector_products = 0;
-  bool ok() const noexcept { return status == run_status::completed || status == run_status::stopped; }
+  bool ok() const noexcept {
+    return status == run_status::completed || status == run_status::stopped;
+  }
 };
 
 namespace detail {
@@ -70,7 +72,8 @@ template <ForceSystem System, class Solver, class Observer = no_aqs_observer>
 aqs_result aqs(System& sys, typename System::particles_type& p, std::size_t strain_steps_per_cycle,
                std::size_t cycles, const Solver& solver, const convergence& criteria = {},
                Observer&& observer = {}, const aqs_options& options = {}) {
-  if (strain_steps_per_cycle == 0) throw invalid_input("aqs needs at least one strain step per cycle");
+  if (strain_steps_per_cycle == 0)
+    throw invalid_input("aqs needs at least one strain step per cycle");
   const double period = sys.boundary().protocol().period();
   require_positive("protocol period", period);
   aqs_result out;
@@ -93,23 +96,24 @@ aqs_result aqs(System& sys, typename System::particles_type& p, std::size_t stra
         out.message = granum::detail::concat("strain step ", k, " did not converge: ", r.message);
       }
     }
-    const bool stop =
-        detail::call_aqs_observer(observer, std::as_const(sys), std::as_const(p), k, r) ==
-        observer_action::stop;
+    const bool stop = detail::call_aqs_observer(observer, std::as_const(sys), std::as_const(p), k,
+                                                r) == observer_action::stop;
     if (!r.converged() && options.stop_on_failure) {
       out.status = run_status::not_converged;
       return out;
     }
     if (stop) {
       out.status = out.failed_steps ? run_status::not_converged : run_status::stopped;
-      if (!out.failed_steps) out.message = granum::detail::concat("stopped by the observer at step ", k);
+      if (!out.failed_steps)
+        out.message = granum::detail::concat("stopped by the observer at step ", k);
       return out;
     }
   }
   out.status = out.failed_steps ? run_status::not_converged : run_status::completed;
   if (out.failed_steps) {
-    out.message = granum::detail::concat(out.failed_steps, " of ", total + 1,
-                                         " minimisations did not converge; the first: ", out.message);
+    out.message =
+        granum::detail::concat(out.failed_steps, " of ", total + 1,
+                               " minimisations did not converge; the first: ", out.message);
   }
   return out;
 }

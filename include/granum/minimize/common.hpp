@@ -43,7 +43,8 @@ double energy_change(const Landscape& l, const field<D>& s, double alpha) {
 
 /// Fills the residual and the state of l into r; true when the criterion holds.
 template <class Landscape>
-bool converged(const Landscape& l, const convergence& c, double previous_energy, minimize_result& r) {
+bool converged(const Landscape& l, const convergence& c, double previous_energy,
+               minimize_result& r) {
   r.max_force = l.max_force();
   r.mean_contact_force = l.mean_contact_force();
   r.energy = l.energy();
@@ -127,22 +128,23 @@ void close_without_descent(minimize_result& r, const Landscape& l, const converg
                            double previous_energy, const char* what, std::size_t max_halvings) {
   converged(l, c, previous_energy, r);
   close(r, l, run_status::not_converged,
-        granum::detail::concat(r.solver, what, max_halvings, " halvings (residual ", r.residual, ")"));
+        granum::detail::concat(r.solver, what, max_halvings, " halvings (residual ", r.residual,
+                               ")"));
 }
 
 template <class Landscape>
 void require_energy_for(const Landscape&, const convergence& c, const char* solver) {
   if (c.test == criterion::energy && !Landscape::has_energy) {
     throw invalid_input(granum::detail::concat(
-        solver, ": the energy criterion needs a contact law with an energy (ConservativeContactLaw)"));
+        solver,
+        ": the energy criterion needs a contact law with an energy (ConservativeContactLaw)"));
   }
 }
 
 inline std::string limit_message(const char* solver, std::size_t iterations, double residual,
                                  double tolerance) {
-  return granum::detail::concat(solver, " reached ", iterations,
-                                " iterations with residual ", residual, " above the tolerance ",
-                                tolerance);
+  return granum::detail::concat(solver, " reached ", iterations, " iterations with residual ",
+                                residual, " above the tolerance ", tolerance);
 }
 
 }  // namespace granum::minimize::detail

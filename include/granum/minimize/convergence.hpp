@@ -26,9 +26,12 @@ enum class criterion { relative_force, absolute_force, energy };
 
 inline const char* to_string(criterion c) noexcept {
   switch (c) {
-    case criterion::relative_force: return "relative_force";
-    case criterion::absolute_force: return "absolute_force";
-    case criterion::energy: return "energy";
+    case criterion::relative_force:
+      return "relative_force";
+    case criterion::absolute_force:
+      return "absolute_force";
+    case criterion::energy:
+      return "energy";
   }
   return "unknown";
 }
@@ -56,7 +59,8 @@ struct convergence {
         if (max_force == 0) return 0;
         return mean_contact_force > 0 ? max_force / mean_contact_force
                                       : std::numeric_limits<double>::infinity();
-      case criterion::absolute_force: return max_force;
+      case criterion::absolute_force:
+        return max_force;
       case criterion::energy:
         if (!std::isfinite(previous_energy)) return std::numeric_limits<double>::infinity();
         if (energy == previous_energy) return 0;
@@ -69,15 +73,15 @@ struct convergence {
 /// What a minimisation did.
 struct minimize_result {
   run_status status = run_status::not_converged;
-  std::string message;          ///< why it ended when it did not converge
-  const char* solver = "";      ///< which minimiser produced it
-  std::size_t iterations = 0;   ///< outer iterations
+  std::string message;         ///< why it ended when it did not converge
+  const char* solver = "";     ///< which minimiser produced it
+  std::size_t iterations = 0;  ///< outer iterations
   std::size_t force_evaluations = 0;
   std::size_t hessian_vector_products = 0;
   double residual = std::numeric_limits<double>::infinity();  ///< the criterion's measure
-  double max_force = 0;           ///< max_i |F_i| [N]
-  double mean_contact_force = 0;  ///< f̄ [N]
-  double energy = std::numeric_limits<double>::quiet_NaN();  ///< E [J] (NaN without an energy)
+  double max_force = 0;                                       ///< max_i |F_i| [N]
+  double mean_contact_force = 0;                              ///< f̄ [N]
+  double energy = std::numeric_limits<double>::quiet_NaN();   ///< E [J] (NaN without an energy)
   std::size_t contacts = 0;
 
   bool converged() const noexcept { return status == run_status::converged; }

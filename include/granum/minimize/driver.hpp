@@ -34,9 +34,10 @@ minimize_result minimize(System& sys, typename System::particles_type& p, const 
                 "granum::minimize: this minimiser uses Hessian-vector products, but the system's "
                 "contact law has no stiffness(c) = φ''(δ) (it does not model HessianContactLaw); "
                 "use fire, fire2, cg or lbfgs, or give the law a stiffness");
-  static_assert(M::needs != requirement::energy || EnergySystem<System>,
-                "granum::minimize: this minimiser needs an energy, but the system's contact law "
-                "has no energy(c) = φ(δ) (it does not model ConservativeContactLaw); use fire or fire2");
+  static_assert(
+      M::needs != requirement::energy || EnergySystem<System>,
+      "granum::minimize: this minimiser needs an energy, but the system's contact law "
+      "has no energy(c) = φ(δ) (it does not model ConservativeContactLaw); use fire or fire2");
   static_assert(Minimizer<M, System>, "granum::minimize: the solver does not model Minimizer");
   sys.prepare(p);
   landscape<System> l(sys, p, detail::uses_curvature<M>());

@@ -40,13 +40,13 @@ namespace granum::minimize {
 
 template <int D>
 struct elastic_moduli_result {
-  double bulk_modulus_B = 0;   ///< ½ dp/dε_v, relaxed
-  double shear_modulus_G = 0;  ///< ½ dτ/dγ, relaxed
-  double affine_bulk_modulus_B = 0;   ///< the Born (affine) part of B
-  double affine_shear_modulus_G = 0;  ///< the Born (affine) part of G
-  double dtau_dvolumetric = 0;  ///< dτ/dε_v along isotropic compression
-  double dpressure_dshear = 0;  ///< dp/dγ along pure shear
-  mat<double, D> tangent = mat<double, D>::Zero();         ///< C_βα = dσ_ββ/dε_αα, relaxed
+  double bulk_modulus_B = 0;                        ///< ½ dp/dε_v, relaxed
+  double shear_modulus_G = 0;                       ///< ½ dτ/dγ, relaxed
+  double affine_bulk_modulus_B = 0;                 ///< the Born (affine) part of B
+  double affine_shear_modulus_G = 0;                ///< the Born (affine) part of G
+  double dtau_dvolumetric = 0;                      ///< dτ/dε_v along isotropic compression
+  double dpressure_dshear = 0;                      ///< dp/dγ along pure shear
+  mat<double, D> tangent = mat<double, D>::Zero();  ///< C_βα = dσ_ββ/dε_αα, relaxed
   mat<double, D> affine_tangent = mat<double, D>::Zero();  ///< the same without relaxation
   mat<double, D> stress = mat<double, D>::Zero();          ///< σ (conservative contact part)
   double pressure = 0;
@@ -59,14 +59,13 @@ struct elastic_moduli_result {
 };
 
 struct elastic_moduli_options {
-  double tolerance = 1e-10;       ///< relative residual of the linear solves
+  double tolerance = 1e-10;        ///< relative residual of the linear solves
   std::size_t max_iterations = 0;  ///< per solve; 0: 10 D N
 };
 
 template <HessianSystem System>
-elastic_moduli_result<System::dimension> elastic_moduli(System& sys,
-                                                        typename System::particles_type& p,
-                                                        const elastic_moduli_options& options = {}) {
+elastic_moduli_result<System::dimension> elastic_moduli(
+    System& sys, typename System::particles_type& p, const elastic_moduli_options& options = {}) {
   constexpr int D = System::dimension;
   elastic_moduli_result<D> out;
   sys.prepare(p);

@@ -70,13 +70,16 @@ struct fire_parameters {
     require_non_negative("FIRE time step", time_step);
     require_positive("FIRE max time step factor", max_time_step_factor);
     require_non_negative("FIRE min time step factor", min_time_step_factor);
-    if (!(increase > 1)) throw invalid_input(granum::detail::concat("FIRE f_inc must exceed 1, got ", increase));
+    if (!(increase > 1))
+      throw invalid_input(granum::detail::concat("FIRE f_inc must exceed 1, got ", increase));
     if (!(decrease > 0 && decrease < 1))
       throw invalid_input(granum::detail::concat("FIRE f_dec must lie in (0, 1), got ", decrease));
     if (!(alpha_start > 0 && alpha_start < 1))
-      throw invalid_input(granum::detail::concat("FIRE α_start must lie in (0, 1), got ", alpha_start));
+      throw invalid_input(
+          granum::detail::concat("FIRE α_start must lie in (0, 1), got ", alpha_start));
     if (!(alpha_decrease > 0 && alpha_decrease <= 1))
-      throw invalid_input(granum::detail::concat("FIRE f_α must lie in (0, 1], got ", alpha_decrease));
+      throw invalid_input(
+          granum::detail::concat("FIRE f_α must lie in (0, 1], got ", alpha_decrease));
     require_positive("FIRE max move fraction", max_move_fraction);
     require_non_negative("FIRE max move", max_move);
   }
@@ -163,13 +166,15 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
     }
     r.iterations = it;
     if (!std::isfinite(l.max_force())) {
-      close(r, l, run_status::diverged, granum::detail::concat(name, ": the forces became non-finite"));
+      close(r, l, run_status::diverged,
+            granum::detail::concat(name, ": the forces became non-finite"));
       return r;
     }
     if (converged_after(l, it, c, previous_energy, r)) return r;
     previous_energy = l.energy();
   }
-  close(r, l, run_status::not_converged, limit_message(name, r.iterations, r.residual, c.tolerance));
+  close(r, l, run_status::not_converged,
+        limit_message(name, r.iterations, r.residual, c.tolerance));
   return r;
 }
 

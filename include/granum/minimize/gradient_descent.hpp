@@ -6,8 +6,9 @@
 // from a minimum the −f/d terms make H indefinite) the step starts at max_move/max_k |r_k|; every
 // step is capped so that no particle moves more than max_move (default 0.1 r_min); a step is
 // accepted only if E decreases enough (Armijo, c₁ = 1e-4), the decrease measured by the trapezoid
-// rule −½ α (F(x) + F(x + αr))·r once the energy difference is round-off; otherwise α is halved. On a quadratic the error falls by (κ(H) − 1)/(κ(H) + 1)
-// per step, so this is the slow reference, not the fast path.
+// rule −½ α (F(x) + F(x + αr))·r once the energy difference is round-off; otherwise α is halved. On
+// a quadratic the error falls by (κ(H) − 1)/(κ(H) + 1) per step, so this is the slow reference, not
+// the fast path.
 
 #include <cmath>
 #include <limits>
@@ -53,7 +54,8 @@ struct gradient_descent {
       if (converged_after(l, it, c, e_old, r)) return r;
       previous_energy = e_old;
     }
-    close(r, l, run_status::not_converged, limit_message(name, r.iterations, r.residual, c.tolerance));
+    close(r, l, run_status::not_converged,
+          limit_message(name, r.iterations, r.residual, c.tolerance));
     return r;
   }
 };

@@ -34,7 +34,8 @@ mat<double, D> contact_hessian_block(const vec<double, D>& normal, double stiffn
 
 /// The assembled Hessian at the particles' positions (rows D·i + a, current particle order).
 template <HessianSystem System>
-Eigen::SparseMatrix<double> hessian_matrix(const System& sys, const typename System::particles_type& p) {
+Eigen::SparseMatrix<double> hessian_matrix(const System& sys,
+                                           const typename System::particles_type& p) {
   constexpr int D = System::dimension;
   std::vector<Eigen::Triplet<double>> entries;
   const Eigen::Index n = Eigen::Index(D * p.size());

@@ -63,7 +63,7 @@ struct landscape_state {
   double virial = 0;  ///< Σ_c f_c d_c, the scale of the round-off in E (δ = r_i + r_j − d cancels)
   std::size_t contacts = 0;
   std::vector<contact_curvature<D>> curvature;  ///< kept when the landscape keeps curvature
-  std::size_t order_epoch = 0;  ///< particle order the curvature indices refer to
+  std::size_t order_epoch = 0;                  ///< particle order the curvature indices refer to
 };
 
 template <ForceSystem System>
@@ -87,7 +87,8 @@ class landscape {
     index_ids();
     for (auto& s : state_) s.force.setZero(dimension, Eigen::Index(n));
     inverse_mass_.resize(Eigen::Index(n));
-    for (std::size_t k = 0; k < n; ++k) inverse_mass_[Eigen::Index(k)] = double(p.inverse_masses()[k]);
+    for (std::size_t k = 0; k < n; ++k)
+      inverse_mass_[Eigen::Index(k)] = double(p.inverse_masses()[k]);
     min_radius_ = double(p.min_radius());
     refresh();
   }
@@ -176,9 +177,7 @@ class landscape {
   }
 
   /// out = H v at the configuration of the last evaluation (needs keep_curvature).
-  void hessian_vector(const field_type& v, field_type& out)
-    requires has_hessian
-  {
+  void hessian_vector(const field_type& v, field_type& out) requires has_hessian {
     const auto& st = state_[active_];
     const field_type* in = &v;
     field_type* o = &out;

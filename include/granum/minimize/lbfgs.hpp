@@ -35,9 +35,9 @@ namespace granum::minimize {
 inline constexpr bool lbfgs_available = GRANUM_HAS_LBFGSPP;
 
 struct lbfgs_parameters {
-  int memory = 6;                     ///< m, correction pairs kept (LBFGSpp's default)
-  double max_move_fraction = 0.1;     ///< ℓ in r_min
-  std::size_t restart_interval = 200; ///< iterations per solve in the trapezoid-energy mode
+  int memory = 6;                      ///< m, correction pairs kept (LBFGSpp's default)
+  double max_move_fraction = 0.1;      ///< ℓ in r_min
+  std::size_t restart_interval = 200;  ///< iterations per solve in the trapezoid-energy mode
   std::size_t max_restarts = 10000;
 };
 
@@ -89,9 +89,9 @@ struct lbfgs {
     std::size_t restarts = 0;
     std::string last_failure;
     while (iterations < c.max_iterations) {
-      param.max_iterations =
-          int(std::min<std::size_t>(trapezoid ? parameters.restart_interval : c.max_iterations - iterations,
-                                    c.max_iterations - iterations));
+      param.max_iterations = int(std::min<std::size_t>(
+          trapezoid ? parameters.restart_interval : c.max_iterations - iterations,
+          c.max_iterations - iterations));
       LBFGSpp::LBFGSSolver<double> solver(param);
       Eigen::VectorXd y = Eigen::VectorXd::Zero(size);
       applied.setZero();

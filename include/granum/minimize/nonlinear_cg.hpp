@@ -9,7 +9,8 @@
 // α = r·d / dᵀH d (one Hessian-vector product; for laws without φ'' a secant on the directional
 // derivative, one extra force evaluation), capped so that no particle moves more than max_move
 // (0.1 r_min), then backtracks (Armijo, c₁ = 1e-4; the decrease by the trapezoid rule once
-// the energy difference is round-off, as in gradient_descent). On a quadratic the error falls by (√κ − 1)/(√κ + 1) per step.
+// the energy difference is round-off, as in gradient_descent). On a quadratic the error falls by
+// (√κ − 1)/(√κ + 1) per step.
 
 #include <cmath>
 #include <limits>
@@ -83,7 +84,8 @@ struct nonlinear_cg {
       d = f + beta * d;
       if (!(dot(d, f) > 0)) d = f;
     }
-    close(r, l, run_status::not_converged, limit_message(name, r.iterations, r.residual, c.tolerance));
+    close(r, l, run_status::not_converged,
+          limit_message(name, r.iterations, r.residual, c.tolerance));
     return r;
   }
 };

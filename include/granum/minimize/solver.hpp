@@ -48,7 +48,8 @@ inline any_minimizer make_minimizer(std::string_view name) {
   if (name == "lbfgs") return lbfgs{};
 #else
   if (name == "lbfgs") {
-    throw invalid_input("lbfgs: granum was built without LBFGSpp (<LBFGS.h>; Debian liblbfgspp-dev)");
+    throw invalid_input(
+        "lbfgs: granum was built without LBFGSpp (<LBFGS.h>; Debian liblbfgspp-dev)");
   }
 #endif
   throw invalid_input(granum::detail::concat("unknown minimiser '", name, "'; expected one of ",
@@ -69,7 +70,8 @@ minimize_result minimize(System& sys, typename System::particles_type& p, const 
           return minimize(sys, p, solver, criteria);
         } else {
           throw invalid_input(granum::detail::concat(
-              M::name, " needs ", M::needs == requirement::hessian ? "Hessian-vector products" : "an energy",
+              M::name, " needs ",
+              M::needs == requirement::hessian ? "Hessian-vector products" : "an energy",
               ", which this system's contact law does not provide"));
         }
       },

@@ -33,7 +33,13 @@ namespace granum::minimize {
 
 enum class trust_region_rules { seed, nocedal_wright };
 
-enum class steihaug_exit { small_gradient, converged, negative_curvature, boundary, iteration_limit };
+enum class steihaug_exit {
+  small_gradient,
+  converged,
+  negative_curvature,
+  boundary,
+  iteration_limit
+};
 
 struct steihaug_result {
   steihaug_exit exit = steihaug_exit::small_gradient;
@@ -123,8 +129,8 @@ steihaug_result steihaug(Product&& hvp, const field<D>& g, double radius, double
 
 struct trust_region_parameters {
   trust_region_rules rules = trust_region_rules::seed;
-  double max_radius_fraction = 0.5;  ///< Δ_max in r_min
-  double max_radius = 0;             ///< Δ_max [m]; overrides the fraction if > 0
+  double max_radius_fraction = 0.5;      ///< Δ_max in r_min
+  double max_radius = 0;                 ///< Δ_max [m]; overrides the fraction if > 0
   std::size_t max_inner_iterations = 0;  ///< per subproblem; 0: D N
   /// Δ below this fraction of Δ_max ends the run as not converged.
   double min_radius_fraction = 1e-12;
@@ -143,10 +149,12 @@ struct trust_region {
     const auto& par = parameters;
     require_positive("trust region max radius fraction", par.max_radius_fraction);
     const Eigen::Index n = Eigen::Index(l.size());
-    const double max_radius = par.max_radius > 0 ? par.max_radius : par.max_radius_fraction * l.min_radius();
+    const double max_radius =
+        par.max_radius > 0 ? par.max_radius : par.max_radius_fraction * l.min_radius();
     const bool seed = par.rules == trust_region_rules::seed;
     double radius = seed ? max_radius : 0.25 * max_radius;
-    const std::size_t max_inner = par.max_inner_iterations ? par.max_inner_iterations : std::size_t(D * n);
+    const std::size_t max_inner =
+        par.max_inner_iterations ? par.max_inner_iterations : std::size_t(D * n);
     field<D> g(D, n), s(D, n);
     steihaug_workspace<D> work;
     auto hvp = [&](const field<D>& v, field<D>& out) { l.hessian_vector(v, out); };
@@ -155,8 +163,9 @@ struct trust_region {
     for (std::size_t it = 1; it <= c.max_iterations; ++it) {
       g = -l.force();
       const double gnorm = l.force_norm();
-      const double reference = std::max(l.mean_contact_force(), std::numeric_limits<double>::min()) *
-                               std::sqrt(double(n));
+      const double reference =
+          std::max(l.mean_contact_force(), std::numeric_limits<double>::min()) *
+          std::sqrt(double(n));
       const double forcing = std::min(0.5, std::sqrt(gnorm / reference)) * gnorm;
       const steihaug_result sub = steihaug<D>(hvp, g, radius, forcing, max_inner, s, work);
       r.iterations = it;
@@ -185,7 +194,8 @@ struct trust_region {
         return r;
       }
     }
-    close(r, l, run_status::not_converged, limit_message(name, r.iterations, r.residual, c.tolerance));
+    close(r, l, run_status::not_converged,
+          limit_message(name, r.iterations, r.residual, c.tolerance));
     return r;
   }
 };

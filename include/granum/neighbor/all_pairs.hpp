@@ -25,7 +25,9 @@ class all_pairs {
     return false;
   }
   template <class Particles, class Box>
-  void rebuild(Particles& p, const Box& box) { update(p, box); }
+  void rebuild(Particles& p, const Box& box) {
+    update(p, box);
+  }
 
   /// Calls fn(i, j, m) for every pair i < j of part `part` of `parts` (balanced by pair count).
   template <class Particles, class Box, class Fn>

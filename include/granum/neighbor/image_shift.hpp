@@ -12,7 +12,8 @@ template <int D>
 using image_shift = std::array<std::int8_t, D>;
 
 template <int D>
-inline vec<double, D> shift_vector(const image_shift<D>& m, const vec<double, D>& lengths) noexcept {
+inline vec<double, D> shift_vector(const image_shift<D>& m,
+                                   const vec<double, D>& lengths) noexcept {
   vec<double, D> s;
   for (int a = 0; a < D; ++a) s[a] = double(m[a]) * lengths[a];
   return s;
@@ -23,7 +24,8 @@ template <int D>
 inline image_shift<D> nearest_image(const vec<double, D>& xi, const vec<double, D>& xj,
                                     const vec<double, D>& lengths) noexcept {
   image_shift<D> m;
-  for (int a = 0; a < D; ++a) m[a] = static_cast<std::int8_t>(std::nearbyint((xi[a] - xj[a]) / lengths[a]));
+  for (int a = 0; a < D; ++a)
+    m[a] = static_cast<std::int8_t>(std::nearbyint((xi[a] - xj[a]) / lengths[a]));
   return m;
 }
 

@@ -36,7 +36,7 @@ struct verlet_list_options {
 };
 
 template <int D>
-  requires Dimension<D>
+requires Dimension<D>
 class verlet_list {
  public:
   static constexpr int dimension = D;
@@ -120,8 +120,9 @@ class verlet_list {
       if (options_.sort_particles) {
         std::vector<std::uint32_t> order(n);
         std::iota(order.begin(), order.end(), 0u);
-        std::stable_sort(order.begin(), order.end(),
-                         [&](std::uint32_t a, std::uint32_t b) { return cell_of_[a] < cell_of_[b]; });
+        std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+          return cell_of_[a] < cell_of_[b];
+        });
         p.permute(order);
         bin(x, l, cells);
       }
@@ -223,7 +224,8 @@ class verlet_list {
     std::partial_sum(cell_start_.begin(), cell_start_.end(), cell_start_.begin());
     cell_members_.resize(x.size());
     std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t i = 0; i < x.size(); ++i) cell_members_[fill[cell_of_[i]]++] = std::uint32_t(i);
+    for (std::size_t i = 0; i < x.size(); ++i)
+      cell_members_[fill[cell_of_[i]]++] = std::uint32_t(i);
   }
 
   verlet_list_options options_{};

@@ -19,9 +19,8 @@ template <class System, class Particles>
 mat<double, System::dimension> stress(const System& sys, const Particles& p, bool kinetic = true) {
   constexpr int D = System::dimension;
   mat<double, D> sigma = mat<double, D>::Zero();
-  sys.for_each_contact(p, [&](const auto& c) {
-    sigma += (c.force * c.normal) * c.branch.transpose();
-  });
+  sys.for_each_contact(
+      p, [&](const auto& c) { sigma += (c.force * c.normal) * c.branch.transpose(); });
   if (kinetic) {
     for (std::size_t i = 0; i < p.size(); ++i) {
       const vec<double, D> v = sys.peculiar_velocity(p, i);
@@ -64,10 +63,10 @@ double deviatoric_strain_rate(const Box& box) {
 template <int D>
 struct fabric_measure {
   mat<double, D> tensor = mat<double, D>::Zero();  ///< F = (1/N) Σ_i Σ_{c∈i} n_c ⊗ n_c
-  double anisotropy = 0;                  ///< (F_yy − F_xx)/tr F
-  std::size_t contacts = 0;               ///< N_c
-  double coordination = 0;                ///< 2 N_c/N
-  std::size_t rattlers = 0;               ///< particles with fewer than D+1 contacts, iteratively
+  double anisotropy = 0;                           ///< (F_yy − F_xx)/tr F
+  std::size_t contacts = 0;                        ///< N_c
+  double coordination = 0;                         ///< 2 N_c/N
+  std::size_t rattlers = 0;  ///< particles with fewer than D+1 contacts, iteratively
   double coordination_without_rattlers = 0;  ///< 2 N_c'/(N − N_r) over the remaining contacts
 };
 

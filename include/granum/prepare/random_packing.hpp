@@ -33,7 +33,8 @@ namespace granum::prepare {
 enum class size_distribution {
   uniform,     ///< radii uniform in [r_min, r_max]
   bidisperse,  ///< half r_min, half r_max
-  lognormal,   ///< log-normal of median sqrt(r_min r_max), log-sd ln(r_max/r_min)/4, cut to the range
+  lognormal,   ///< log-normal of median sqrt(r_min r_max), log-sd ln(r_max/r_min)/4, cut to the
+               ///< range
 };
 
 struct packing_options {
@@ -42,7 +43,7 @@ struct packing_options {
   double min_radius = 3.7e-3;  ///< [m]
   double max_radius = 7.4e-3;  ///< [m]
   size_distribution sizes = size_distribution::uniform;
-  double density = 20.0;  ///< ρ [kg/m²] in 2D, [kg/m³] in 3D
+  double density = 20.0;               ///< ρ [kg/m²] in 2D, [kg/m³] in 3D
   double background_damping = 0.0294;  ///< γ_b during preparation [N s/m]
   double time_step = 0;                ///< [s]; 0: t_c/50 of the lightest pair
   double insertion_fraction = 0.3;     ///< packing fraction of the insertion box
@@ -100,15 +101,18 @@ inline std::vector<double> draw_radii(const packing_options& o, std::mt19937_64&
 }
 
 inline void check(const packing_options& o, int dimension) {
-  if (o.particles < 2) throw invalid_input(granum::detail::concat("a packing needs at least 2 particles, got ", o.particles));
+  if (o.particles < 2)
+    throw invalid_input(
+        granum::detail::concat("a packing needs at least 2 particles, got ", o.particles));
   if (!(o.packing_fraction > 0 && o.packing_fraction < 1)) {
-    throw invalid_input(granum::detail::concat("packing fraction must be in (0, 1), got ", o.packing_fraction));
+    throw invalid_input(
+        granum::detail::concat("packing fraction must be in (0, 1), got ", o.packing_fraction));
   }
   require_positive("minimum radius", o.min_radius);
   require_positive("maximum radius", o.max_radius);
   if (o.max_radius < o.min_radius) {
-    throw invalid_input(granum::detail::concat("maximum radius ", o.max_radius, " m is below the minimum radius ",
-                               o.min_radius, " m"));
+    throw invalid_input(granum::detail::concat(
+        "maximum radius ", o.max_radius, " m is below the minimum radius ", o.min_radius, " m"));
   }
   require_positive("density", o.density);
   require_non_negative("background damping", o.background_damping);
@@ -118,8 +122,8 @@ inline void check(const packing_options& o, int dimension) {
   require_non_negative("initial speed", o.initial_speed);
   const double insertion_limit = dimension == 2 ? 0.5 : 0.35;  // below random sequential jamming
   if (!(o.insertion_fraction > 0 && o.insertion_fraction <= insertion_limit)) {
-    throw invalid_input(granum::detail::concat("insertion packing fraction must be in (0, ", insertion_limit,
-                               "], got ", o.insertion_fraction));
+    throw invalid_input(granum::detail::concat("insertion packing fraction must be in (0, ",
+                                               insertion_limit, "], got ", o.insertion_fraction));
   }
 }
 
@@ -157,7 +161,8 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
   };
   auto flat = [&](std::array<int, D> c) {
     std::size_t f = 0;
-    for (int a = D - 1; a >= 0; --a) f = f * std::size_t(cells) + std::size_t((c[a] + cells) % cells);
+    for (int a = D - 1; a >= 0; --a)
+      f = f * std::size_t(cells) + std::size_t((c[a] + cells) % cells);
     return f;
   };
   const std::size_t max_attempts = 100000;
@@ -196,9 +201,10 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
       }
     }
     if (!placed) {
-      throw invalid_input(granum::detail::concat("could not insert particle ", k, " of radius ", radii[k],
-                                         " m without overlap at packing fraction ", start_fraction,
-                                         "; lower the insertion fraction"));
+      throw invalid_input(granum::detail::concat("could not insert particle ", k, " of radius ",
+                                                 radii[k],
+                                                 " m without overlap at packing fraction ",
+                                                 start_fraction, "; lower the insertion fraction"));
     }
   }
 
@@ -237,7 +243,8 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
   for (double r : radii) mean_diameter += 2 * r / double(radii.size());
   double stiffness_scale = 1e4;
   if constexpr (StabilityBoundedLaw<Law>) stiffness_scale = double(law.stability_stiffness());
-  const double reference_pressure = D == 2 ? stiffness_scale / 10 : stiffness_scale / (10 * mean_diameter);
+  const double reference_pressure =
+      D == 2 ? stiffness_scale / 10 : stiffness_scale / (10 * mean_diameter);
   const double slow_rate =
       o.compression_inertial_number * std::sqrt(reference_pressure / o.density) / mean_diameter;
   const double fast_strain = std::log(side0 / side_dilute);
@@ -263,7 +270,8 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
                      damping::background_friction<S>(S(o.background_damping)), so);
   const std::size_t compression_steps = std::size_t(std::ceil(total_time / dt));
   auto compressed = integrate_steps(velocity_verlet{}, sys, p, dt, compression_steps);
-  if (!compressed.ok()) throw run_error("preparation failed while compressing: " + compressed.message);
+  if (!compressed.ok())
+    throw run_error("preparation failed while compressing: " + compressed.message);
   out.compression_steps = compressed.steps;
   for (auto& w : compressed.warnings) out.warnings.push_back(w);
 
@@ -272,8 +280,8 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
   // E_kin is below the threshold times the energy of an overlap of 1e-3 r̄ at every particle.
   double ratio = 0;
   bool unjammed = false;
-  const double unjammed_energy = o.relaxation_threshold * double(o.particles) * 0.5 * stiffness_scale *
-                                 std::pow(0.5e-3 * mean_diameter, 2);
+  const double unjammed_energy = o.relaxation_threshold * double(o.particles) * 0.5 *
+                                 stiffness_scale * std::pow(0.5e-3 * mean_diameter, 2);
   auto relaxed = [&](const auto& s, const auto& q, const step_info&) {
     const double epot = s.potential_energy(q);
     const double ekin = s.kinetic_energy(q);
@@ -286,9 +294,9 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
   if (!relaxation.ok()) throw run_error("preparation failed while relaxing: " + relaxation.message);
   out.relaxation_steps = relaxation.steps;
   if (relaxation.status != run_status::stopped) {
-    out.warnings.push_back(granum::detail::concat("relaxation stopped after ", relaxation.steps,
-                                          " steps at E_kin/E_pot = ", ratio, ", above the threshold ",
-                                          o.relaxation_threshold));
+    out.warnings.push_back(granum::detail::concat(
+        "relaxation stopped after ", relaxation.steps, " steps at E_kin/E_pot = ", ratio,
+        ", above the threshold ", o.relaxation_threshold));
   }
 
   // wrap into the box and measure
@@ -305,9 +313,11 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
   out.ekin_over_epot = ratio;
   out.pressure = observe::pressure<D>(observe::stress(sys, p));
   if (out.mean_overlap > 0.05) {
-    out.warnings.push_back(granum::detail::concat(
-        "mean overlap is ", 100 * out.mean_overlap, " % of the mean radius (above 5 %): packing "
-        "fraction ", o.packing_fraction, " is far above jamming for this contact law"));
+    out.warnings.push_back(granum::detail::concat("mean overlap is ", 100 * out.mean_overlap,
+                                                  " % of the mean radius (above 5 %): packing "
+                                                  "fraction ",
+                                                  o.packing_fraction,
+                                                  " is far above jamming for this contact law"));
   }
   if (unjammed || contacts == 0) {
     out.warnings.push_back(granum::detail::concat(
