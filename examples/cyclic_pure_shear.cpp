@@ -375,7 +375,7 @@ struct recorder {
     last = now;
     const double elapsed = std::chrono::duration<double>(now - start).count();
     const double speed = double(step) / std::max(elapsed, 1e-9);
-    std::fprintf(stderr, "\r%5.1f%%  cycle %zu/%zu  %.0f steps/s  ETA %.0f s   ",
+    std::fprintf(stderr, "\r%5.1f%%  cycle %zu/%zu  %.3g steps/s  ETA %.0f s   ",
                  100.0 * double(step) / double(total_steps), step / steps_per_cycle, c.cycles,
                  speed, double(total_steps - step) / std::max(speed, 1e-9));
     if (step == total_steps) std::fprintf(stderr, "\n");
@@ -640,7 +640,7 @@ int run(const config& c) {
   if (c.plots) {
     const std::string script =
         std::string(GRANUM_SOURCE_DIR) + "/scripts/plot_cyclic_pure_shear.py";
-    const std::string problem = examples::run_plot_script(script, "'" + c.output + "'");
+    const std::string problem = examples::run_plot_script(script, examples::shell_quote(c.output));
     if (!problem.empty())
       std::cerr << "plots not made: " << problem << '\n';
     else if (!c.quiet)
