@@ -67,7 +67,8 @@ packing_initial.csv, packing_final.csv, summary.json, cycle_loops.png, pressure_
   --vtk-every K             write a VTK snapshot every K samples (0: none)
   --solver NAME             verlet (dynamics, default) or a static solver: fire|fire2|cg|
                             trust-region|gradient-descent|lbfgs (athermal quasi-static steps)
-  --strain-steps-per-cycle K   strain steps per cycle of a static solver (80)
+  --strain-steps-per-cycle K   strain steps per cycle of a static solver (80); the cost of
+                            every minimisation goes to solver_steps.csv
   --tolerance T             static solvers: max particle force <= T x mean contact force (1e-10)
   --moduli                  write moduli.json: the athermal moduli B and G of the packing
   --no-plots                do not call the plotting script
@@ -530,11 +531,25 @@ int run(const config& c) {
   } else {
     namespace gm = granum::minimize;
     const auto solver = gm::make_minimizer(c.solver);
-    const auto aqs =
-        gm::aqs(sys, p, steps_per_cycle, c.cycles, solver, gm::convergence::relative(c.tolerance),
-                [&](const auto& s, const auto& q, std::size_t step, const gm::minimize_result&) {
-                  rec.record(s, q, step, 0.0, true);
-                });
+    // solver_steps.csv: the cost of every minimisation, to follow its trend over the cycles
+    std::ofstream costs(c.output + "/solver_steps.csv");
+    if (!costs) throw run_error("cannot write into " + c.output);
+    costs
+        << "step,cycle,status,iterations,force_evaluations,hessian_vector_products,residual,energy,"
+           "seconds\n";
+    auto previous = std::chrono::steady_clock::now();
+    const auto aqs = gm::aqs(
+        sys, p, steps_per_cycle, c.cycles, solver, gm::convergence::relative(c.tolerance),
+        [&](const auto& s, const auto& q, std::size_t step, const gm::minimize_result& r) {
+          const auto now = std::chrono::steady_clock::now();
+          costs << step << ',' << step / steps_per_cycle << ',' << to_string(r.status) << ','
+                << r.iterations << ',' << r.force_evaluations << ',' << r.hessian_vector_products
+                << ',' << io::detail::exact(r.residual) << ',' << io::detail::exact(r.energy) << ','
+                << std::chrono::duration<double>(now - previous).count() << '\n';
+          previous = now;
+          rec.record(s, q, step, 0.0, true);
+        });
+    costs.close();
     result.status = aqs.status;
     result.message = aqs.message;
     result.steps = aqs.steps;

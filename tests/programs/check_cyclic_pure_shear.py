@@ -126,6 +126,9 @@ def main():
     static_summary = json.load(open(os.path.join(static, "summary.json")))
     check(static_summary["force_evaluations"] > 0 and "iterations" in static_summary,
           "static summary has iterations and evaluations")
+    costs = rows(os.path.join(static, "solver_steps.csv"))
+    check(len(costs) == 2 * 20 + 1 and all(c["status"] == "converged" for c in costs),
+          "solver_steps.csv: one converged minimisation per strain step")
     moduli = json.load(open(os.path.join(static, "moduli.json")))
     check(moduli["bulk_modulus_B"] > moduli["shear_modulus_G"] > 0, "moduli.json: B > G > 0")
 
