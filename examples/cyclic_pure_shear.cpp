@@ -545,7 +545,8 @@ int run(const config& c) {
           costs << step << ',' << step / steps_per_cycle << ',' << to_string(r.status) << ','
                 << r.iterations << ',' << r.force_evaluations << ',' << r.hessian_vector_products
                 << ',' << io::detail::exact(r.residual) << ',' << io::detail::exact(r.energy) << ','
-                << std::chrono::duration<double>(now - previous).count() << '\n';
+                << std::chrono::duration<double>(now - previous).count()
+                << std::endl;  // flushed: a long run keeps what it did
           previous = now;
           rec.record(s, q, step, 0.0, true);
         });

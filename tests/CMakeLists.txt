@@ -13,6 +13,7 @@ add_executable(granum_tests
   test_prepare.cpp
   test_io.cpp
   test_precision.cpp
+  test_threads.cpp
 )
 target_link_libraries(granum_tests PRIVATE granum::granum doctest::doctest granum_warnings)
 add_test(NAME granum_tests COMMAND granum_tests)

@@ -155,9 +155,22 @@ class system {
     search_.update(p, box_);
   }
 
+  /// Threads used for n particles: a thread needs a few thousand particles to pay for its fork,
+  /// join and force reduction (1 without OpenMP).
+  int threads_for(std::size_t n) const noexcept {
+#ifdef _OPENMP
+    return std::max(1, std::min<int>(options_.threads, int(n / min_particles_per_thread)));
+#else
+    (void)n;
+    return 1;
+#endif
+  }
+
   /// Rebuilds the neighbour list if the particles moved too far since it was built (it may
   /// reorder them; p.ids() keeps their identity).
-  void update_neighbors(particles_type& p) { search_.update(p, box_); }
+  void update_neighbors(particles_type& p) {
+    search_.update(p, box_);
+  }
 
   /// F(x, v) into p.forces(); with energy tracking, the flows of this evaluation.
   void compute_forces(particles_type& p) {
@@ -176,9 +189,15 @@ class system {
     ledger_.work += 0.5 * dt * (previous_flows_.box + flows_.box);
     previous_flows_ = flows_;
   }
-  const energy_ledger& ledger() const noexcept { return ledger_; }
-  void reset_ledger() noexcept { ledger_ = {}; }
-  const energy_flows& flows() const noexcept { return flows_; }
+  const energy_ledger& ledger() const noexcept {
+    return ledger_;
+  }
+  void reset_ledger() noexcept {
+    ledger_ = {};
+  }
+  const energy_flows& flows() const noexcept {
+    return flows_;
+  }
 
   /// The largest δ/(r_i + r_j) over the contacts.
   double max_relative_overlap(const particles_type& p) const {
@@ -346,11 +365,8 @@ class system {
     const std::size_t n = p.size();
     auto& force = p.forces();
     energy_flows flows;
-    int threads = 1;
-#ifdef _OPENMP
-    // a thread needs a few thousand particles to pay for its fork, join and force reduction
-    threads = std::max(1, std::min<int>(options_.threads, int(n / min_particles_per_thread)));
-#endif
+    double background_power = 0;
+    const int threads = threads_for(n);
     if (threads == 1) {
       std::fill(force.begin(), force.end(), vector_type::Zero());
       pair_loop<Track, DashpotFull>(p, 0, 1, force.data(), flows);
@@ -366,9 +382,15 @@ class system {
         std::fill(own.begin(), own.end(), vector_type::Zero());
         pair_loop<Track, DashpotFull>(p, t, threads, own.data(), thread_flows_[std::size_t(t)]);
 #pragma omp barrier
-#pragma omp for schedule(static)
-        for (std::size_t i = 0; i < n; ++i)
-          for (int k = 1; k < threads; ++k) force[i] += thread_forces_[std::size_t(k)][i];
+        // the reduction and background friction share one static partition (as the stepper's)
+        auto reduce = [&](auto friction) {
+#pragma omp for schedule(static) reduction(+ : background_power)
+          for (std::size_t i = 0; i < n; ++i) {
+            for (int k = 1; k < threads; ++k) force[i] += thread_forces_[std::size_t(k)][i];
+            background_power += friction(i);
+          }
+        };
+        with_background_friction<Track>(p, reduce);
       }
       for (const auto& f : thread_flows_) {
         flows.dashpot += f.dashpot;
@@ -377,32 +399,48 @@ class system {
       }
 #endif
     }
-    if constexpr (Damping::enabled) apply_background_friction<Track>(p, flows);
+    if (threads == 1) {
+      with_background_friction<Track>(p, [&](auto friction) {
+        for (std::size_t i = 0; i < n; ++i) background_power += friction(i);
+      });
+    }
+    if constexpr (Track && Damping::enabled) flows.background = background_power;
     flows_ = flows;
   }
 
-  template <bool Track>
-  void apply_background_friction(particles_type& p, energy_flows& flows) const {
-    using S = scalar_type;
-    const S gamma = damping_.coefficient;
-    const bool subtract_affine =
-        !remaps_positions && damping_.frame == damping::reference_frame::affine;
-    const bool add_affine =
-        remaps_positions && damping_.frame == damping::reference_frame::absolute;
-    const auto& v = p.velocities();
-    auto& force = p.forces();
-    double power = 0;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      vector_type relative = v[i];
-      if (subtract_affine || add_affine) {
-        const vector_type u =
-            box_.strain_rate().cwiseProduct(box_.wrap(p.positions()[i])).template cast<S>();
-        relative += add_affine ? u : vector_type(-u);
+  /// Calls body(friction) with friction(i) applying background friction to particle i,
+  /// F_i −= γ_b (v_i − u(x_i)), and returning its dissipated power γ_b v_i·(v_i − u(x_i)) when
+  /// Track (0 otherwise); without background friction, friction(i) does nothing.
+  template <bool Track, class Body>
+  void with_background_friction(particles_type& p, Body&& body) const {
+    if constexpr (!Damping::enabled) {
+      body([](std::size_t) { return 0.0; });
+    } else {
+      using S = scalar_type;
+      const S gamma = damping_.coefficient;
+      const auto& v = p.velocities();
+      const auto& x = p.positions();
+      auto& force = p.forces();
+      const double sign = remaps_positions ? 1.0 : -1.0;  // absolute: +ε̇x; affine, images: −ε̇x
+      const bool affine_term =
+          remaps_positions == (damping_.frame == damping::reference_frame::absolute);
+      const vec<double, dimension> rate = sign * box_.strain_rate();
+      auto friction = [&](auto with_affine) {
+        return [&, with_affine](std::size_t i) {
+          vector_type relative = v[i];
+          if constexpr (decltype(with_affine)::value)
+            relative += rate.cwiseProduct(box_.wrap(x[i])).template cast<S>();
+          force[i] -= gamma * relative;
+          if constexpr (Track) return double(gamma * v[i].dot(relative));
+          return 0.0;
+        };
+      };
+      if (affine_term) {
+        body(friction(std::true_type{}));
+      } else {
+        body(friction(std::false_type{}));
       }
-      force[i] -= gamma * relative;
-      if constexpr (Track) power += double(gamma * v[i].dot(relative));
     }
-    flows.background = power;
   }
 
   Law law_;

@@ -11,6 +11,15 @@
 namespace granum {
 
 struct velocity_verlet {
+  template <class System>
+  static int thread_count(const System& sys, std::size_t n) {
+    if constexpr (requires { sys.threads_for(n); }) {
+      return sys.threads_for(n);
+    } else {
+      return 1;
+    }
+  }
+
   /// Advances p from t to t + dt; returns the stored kinetic energy after the step.
   template <class System, class Particles>
   double do_step(System& sys, Particles& p, double t, double dt) const {
@@ -21,6 +30,9 @@ struct velocity_verlet {
     auto& v = p.velocities();
     const auto& f = p.forces();
     const auto& inverse_mass = p.inverse_masses();
+    // the same static partition as the force reduction, so each thread kicks what it summed
+    [[maybe_unused]] const int threads = thread_count(sys, n);
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
     for (std::size_t i = 0; i < n; ++i) {
       v[i] += (half * inverse_mass[i]) * f[i];
       x[i] += dt * v[i].template cast<double>();
@@ -29,6 +41,7 @@ struct velocity_verlet {
     sys.compute_forces(p);
     double kinetic = 0;
     const auto& mass = p.masses();
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1) reduction(+ : kinetic)
     for (std::size_t i = 0; i < n; ++i) {
       v[i] += (half * inverse_mass[i]) * f[i];
       kinetic += double(mass[i]) * double(v[i].squaredNorm());
