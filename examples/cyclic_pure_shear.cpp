@@ -45,7 +45,7 @@ packing_initial.csv, packing_final.csv, summary.json, cycle_loops.png, pressure_
   --particles N             number of particles (1000)
   --phi F                   packing fraction (0.85 in 2D, 0.68 in 3D)
   --dimension 2|3           (2)
-  --cycles C                number of cycles (100; 1 for --profile ramp)
+  --cycles C                number of cycles (200, as the seed; 1 for --profile ramp)
   --amplitude g             wall-law amplitude g (0.001); one-sided peak γ = 2 ln(1 + 2g)
   --profile one-sided|symmetric|ramp   (one-sided)
   --steps-per-cycle S       steps per cycle (a multiple of --samples-per-cycle); or
@@ -80,7 +80,7 @@ struct config {
   int dimension = 2;
   std::size_t particles = 1000;
   double phi = 0.85;
-  std::size_t cycles = 100;
+  std::size_t cycles = 200;
   double amplitude = 1e-3;
   std::string profile = "one-sided";
   std::size_t steps_per_cycle = 0;  // 0: from the inertial number
@@ -152,7 +152,7 @@ config parse(int argc, char** argv) {
   c.particles = positive_integer("particles", 1000);
   c.phi = f.number("phi", c.dimension == 2 ? 0.85 : 0.68);
   c.profile = f.choice("profile", "one-sided", {"one-sided", "symmetric", "ramp"});
-  c.cycles = positive_integer("cycles", c.profile == "ramp" ? 1 : 100);
+  c.cycles = positive_integer("cycles", c.profile == "ramp" ? 1 : 200);
   if (c.profile == "ramp" && c.cycles != 1)
     throw examples::usage_error("--profile ramp runs once: --cycles must be 1");
   c.amplitude = f.number("amplitude", 1e-3);
