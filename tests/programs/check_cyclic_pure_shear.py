@@ -89,6 +89,19 @@ def main():
     change = max(abs(p_start[k + 1] - p_start[k]) / p_start[k] for k in range(len(p_start) - 3, len(p_start) - 1))
     check(change < 0.02, f"p at the start of the last cycles changes by {100 * change:.2f} % < 2 %")
 
+    # the constitutive model fitted to this real particle trace converges and states its residual
+    fit_program = os.path.join(os.path.dirname(program), "fit_constitutive_model")
+    if os.path.exists(fit_program):
+        fit_dir = os.path.join(scratch, "fit")
+        r = run(fit_program, "--trace", os.path.join(out, "trace.csv"), "--points-per-cycle",
+                str(samples), "--output", fit_dir, "--no-plot")
+        fit = json.load(open(os.path.join(fit_dir, "fit.json"))) if r.returncode == 0 else {}
+        check(fit.get("converged") is True and fit["residual"]["reduced_chi2"] > 0,
+              "the model fit to the particle trace converges, reduced chi2 "
+              f"{fit.get('residual', {}).get('reduced_chi2', float('nan')):.3g}")
+        print(f"      fit residual: rms p {fit['residual']['rms_p']:.3g} N/m, "
+              f"rms tau {fit['residual']['rms_tau']:.3g} N/m" if fit else "      no fit")
+
     # a fast shear raises the inertial-number warning
     fast = os.path.join(scratch, "fast")
     r = run(program, "--particles", "150", "--cycles", "1", "--steps-per-cycle", "800",
