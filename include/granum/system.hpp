@@ -252,6 +252,7 @@ class system {
     const auto& v = p.velocities();
     const auto& radius = p.radii();
     const vec<double, dimension> l = box_.lengths();
+    const vec<double, dimension> rate = box_.strain_rate(), length_rate = box_.length_rate();
     const bool full = !remaps_positions || options_.dashpot == dashpot_velocity::full;
     search_.for_each_pair(
         0, 1, p, box_,
@@ -268,7 +269,8 @@ class system {
           c.normal = r / c.distance;
           c.overlap = sum - c.distance;
           double vn = c.normal.dot((v[i] - v[j]).template cast<double>());
-          if (full) vn += affine_normal_velocity(c.normal, c.distance, m);
+          if (full)
+            vn += affine_normal_velocity<double>(c.normal, c.distance, m, rate, length_rate);
           c.overlap_rate = -vn;
           const contact::normal_contact<scalar_type> nc{
               scalar_type(c.overlap), scalar_type(c.overlap_rate), radius[i], radius[j]};
@@ -289,18 +291,19 @@ class system {
     return s;
   }
 
-  /// n·u for the affine relative velocity u of a pair.
-  template <class V>
-  auto affine_normal_velocity(const V& n, typename V::Scalar distance,
-                              const neighbor::image_shift<dimension>& m) const noexcept {
-    using T = typename V::Scalar;
+  /// n·u for the affine relative velocity u of a pair: ε̇ ⊙ r under the affine drive (so
+  /// n·u = d Σ_α n_α² ε̇_α), −m ⊙ L̇ under images_only. The rates come in hoisted out of the loop.
+  template <class T>
+  static T affine_normal_velocity(const vec<T, dimension>& n, T distance,
+                                  const neighbor::image_shift<dimension>& m,
+                                  const vec<T, dimension>& rate,
+                                  const vec<T, dimension>& length_rate) noexcept {
     T un = 0;
     if constexpr (remaps_positions) {
-      for (int a = 0; a < dimension; ++a) un += n[a] * n[a] * T(box_.strain_rate()[a]);
+      for (int a = 0; a < dimension; ++a) un += n[a] * n[a] * rate[a];
       un *= distance;
     } else {
-      const vec<double, dimension> lrate = box_.length_rate();
-      for (int a = 0; a < dimension; ++a) un -= n[a] * T(m[a]) * T(lrate[a]);
+      for (int a = 0; a < dimension; ++a) un -= n[a] * T(m[a]) * length_rate[a];
     }
     return un;
   }
@@ -331,14 +334,8 @@ class system {
           const vec<S, D> n = r / distance;
           contact::normal_contact<S> c{sum - distance, S(0), radius[i], radius[j]};
           S un = 0;  // n·u, the affine part of the normal relative velocity
-          if constexpr (Law::is_dissipative || Track) {
-            if constexpr (remaps_positions) {
-              for (int a = 0; a < D; ++a) un += n[a] * n[a] * rate[a];
-              un *= distance;
-            } else {
-              for (int a = 0; a < D; ++a) un -= n[a] * S(m[a]) * length_rate[a];
-            }
-          }
+          if constexpr (Law::is_dissipative || Track)
+            un = affine_normal_velocity<S>(n, distance, m, rate, length_rate);
           if constexpr (Law::is_dissipative) {
             S vn = n.dot(v[i] - v[j]);
             if constexpr (DashpotFull) vn += un;
