@@ -93,6 +93,9 @@ if(PROJECT_IS_TOP_LEVEL)
       message(STATUS "granum: the compiler does not take -march=native; GRANUM_NATIVE has no effect")
     endif()
   endif()
+  # The pair kernel's vectorised form needs a square root that sets no errno (GRANUM_VECTOR_PAIRS
+  # in particle_system.hpp); granum never reads errno. Like -march=native, not passed to consumers.
+  add_compile_options(-fno-math-errno)
   add_library(granum_warnings INTERFACE)
   target_compile_options(granum_warnings INTERFACE -Wall -Wextra -Wpedantic
     "$<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-restrict;-Wno-maybe-uninitialized>")  # GCC 12 false positives in std::string and in its AVX-512 intrinsics

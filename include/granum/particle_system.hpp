@@ -17,21 +17,22 @@
 // Whether energy is tracked or not, every evaluation checks the overlaps against
 // divergence_overlap of the contact distance, the divergence guard of the drivers.
 //
-// The contact kernel (one per evaluation, two passes over the neighbour search's pair_table, both
-// in fixed blocks of particles):
-//   1. pairs: for the pairs k = (i, j) whose first particle is in the block, the geometry
-//      (core/contact_geometry.hpp) and the law's force f_k n_k, written in row order and in column
-//      order; the block's sums of the energy flows;
-//   2. particles: F_i = −Σ_{k∈column i} f_k n_k + Σ_{k∈row i} f_k n_k, one term at a time in
-//      increasing k, then background friction.
-// No pass writes to memory another thread writes, and block sums are added in block order, so
-// forces, flows and everything observed from them are bit-identical for any number of threads.
-// One thread runs pass 1 as a scatter (F_i += f_k n_k, F_j −= f_k n_k) without pair fields, which
-// adds the same terms in the same order as pass 2; products that feed a sum are rounded first
-// (detail::rounded) or fused explicitly (detail::multiply_add), so that the compiler's FMA
-// contraction cannot make the two differ.
-// (A branch-free pass over pairs that the compiler vectorises with gathers measured slower on
-// AVX-512 than this loop, which skips non-touching pairs before the square root.)
+// The contact kernel (one per evaluation, two passes over the neighbour search's pair_table, in
+// fixed blocks of particles):
+//   1. pairs, by partition: the blocks are cut into system_options::force_partitions runs; for
+//      the pairs k = (i, j) whose first particle is in a block of partition c, in increasing k, the
+//      geometry (core/contact_geometry.hpp) and the law's force f_k n_k, scattered into the
+//      partition's own force array (F_i += f_k n_k, F_j −= f_k n_k), and the block's sums of the
+//      energy flows;
+//   2. particles: F_i = the partitions' arrays added in partition order, then background friction.
+// A thread works on whole partitions in pass 1 and on whole blocks in pass 2, no pass writes to
+// memory another thread writes, and block sums are added in block order, so forces, flows and
+// everything observed from them are bit-identical for any number of threads (they depend on the
+// number of partitions, which fixes the order of the sums).
+// Pass 1 has two forms, chosen when compiling (GRANUM_VECTOR_PAIRS): a branch-free loop over every
+// pair of the list, which the compiler vectorises with gathers, writes the pair forces and flows to
+// pair fields, which are then scattered (the faster form on AVX-512; it needs -fno-math-errno); or
+// a scalar loop that skips the pairs apart before the square root and scatters at once.
 //
 // Threads: advance_collective, forces_collective and step_collective are called by every thread
 // of a parallel region (velocity_verlet opens one per step) and share their work out; advance_to,
@@ -54,6 +55,24 @@
 #include "granum/neighbor/image_shift.hpp"
 #include "granum/neighbor/pair_table.hpp"
 
+// GRANUM_VECTOR_PAIRS: the pair loop is written for the vectoriser, which needs a square root that
+// sets no errno (compilers define __NO_MATH_ERRNO__ under -fno-math-errno or -ffast-math; the
+// project's own builds pass -fno-math-errno). A build may define it to 0 or 1 itself.
+#ifndef GRANUM_VECTOR_PAIRS
+#if defined(__NO_MATH_ERRNO__)
+#define GRANUM_VECTOR_PAIRS 1
+#else
+#define GRANUM_VECTOR_PAIRS 0
+#endif
+#endif
+#if defined(__clang__)
+#define GRANUM_IVDEP _Pragma("clang loop vectorize(assume_safety)")
+#elif defined(__GNUC__)
+#define GRANUM_IVDEP _Pragma("GCC ivdep")
+#else
+#define GRANUM_IVDEP
+#endif
+
 namespace granum {
 
 /// Which relative velocity the dashpot sees under the affine drive.
@@ -69,6 +88,11 @@ struct system_options {
   /// Threads of the step (OpenMP); 1 runs serially. Fewer are used for small systems (see
   /// particle_system::threads_for); the results do not depend on the number.
   int threads = 1;
+  /// Partitions of the contact forces: the pairs are cut into this many runs of blocks, each
+  /// summed into its own force array, and the arrays are added in order. Threads share the
+  /// partitions out, so at most this many work on the pairs; the results depend on this number
+  /// (the order of the sums), never on the threads.
+  int force_partitions = 2;
 };
 
 /// Powers at one force evaluation [W].
@@ -148,6 +172,10 @@ class particle_system {
         options_(options) {
     if (options_.threads < 1) {
       throw invalid_input(detail::concat("threads must be at least 1, got ", options_.threads));
+    }
+    if (options_.force_partitions < 1) {
+      throw invalid_input(
+          detail::concat("force partitions must be at least 1, got ", options_.force_partitions));
     }
   }
 
@@ -346,7 +374,7 @@ class particle_system {
       } else {
         search_.update(p, box_);
       }
-      resize_buffers(blocks, detail::team_size() > 1);
+      resize_buffers(p.size());
     });
     if (errors_.failed()) return;
     forces_collective(p, after, true);
@@ -456,7 +484,7 @@ class particle_system {
       c.overlap = g.overlap;
       const vec<double, D> vij = (v[i] - v[j]).template cast<double>();
       double vn = c.normal.dot(vij);
-      if (full) vn += affine_normal_velocity<remaps_positions>(g, m, rate, length_rate);
+      if (full) vn += affine_normal_velocity<remaps_positions>(g, rate, length_rate);
       c.overlap_rate = -vn;
       const contact::normal_contact<scalar_type> nc{
           scalar_type(c.overlap), scalar_type(c.overlap_rate), radius[i], radius[j]};
@@ -498,110 +526,178 @@ class particle_system {
 
   /// Pass 1 on the pairs whose first particle is in block b: the geometry and the law's force
   /// f_k n_k of every pair and the block's flows. Scatter (one thread): added to F_i and
-  /// subtracted from F_j at once; otherwise written in row order and in column order for pass 2.
-  template <bool Track, bool DashpotFull, bool Scatter>
-  void pair_pass(particles_type& p, std::size_t b) {
+  /// subtracted from F_j in increasing k; otherwise written in row order and in column order for
+  /// pass 2, which sums them per particle in the same order. Where the compiler can vectorise the
+  /// pair loop (GRANUM_VECTOR_PAIRS), pair_forces writes the row-order field first, without
+  /// branches, and the forces are distributed from it; otherwise one scalar loop skips the pairs
+  /// apart and distributes at once. Either way one binary runs one arithmetic for any number of
+  /// threads, so that the sums agree to the bit.
+  template <bool Track, bool DashpotFull>
+  void pair_pass(const particles_type& p, std::size_t b, scalar_type* __restrict force) {
     using S = scalar_type;
     constexpr int D = dimension;
-    constexpr bool dissipative = Law::is_dissipative;
     const auto& table = pairs();
     const std::size_t n = p.size();
     const std::uint32_t* rows = table.row_offsets().data();
     const std::size_t begin = rows[std::min(n, b * particle_block)];
     const std::size_t end = rows[std::min(n, (b + 1) * particle_block)];
+    const std::uint32_t* first = table.first();
+    const std::uint32_t* second = table.second();
+#if GRANUM_VECTOR_PAIRS
+    pair_forces<Track, DashpotFull>(p, b, begin, end);
+    const S* __restrict row_force = pair_force_.data();
+    for (std::size_t k = begin; k < end; ++k) {
+      for (int a = 0; a < D; ++a) {
+        force[std::size_t(first[k]) * D + a] += row_force[k * D + a];
+        force[std::size_t(second[k]) * D + a] -= row_force[k * D + a];
+      }
+    }
+#else
     const double* x = p.positions().data()->data();
     const S* v = p.velocities().data()->data();
     const S* radius = p.radii().data();
-    const std::uint32_t* first = table.first();
-    const std::uint32_t* second = table.second();
-    const std::uint32_t* slot = table.column_slot().data();
     const neighbor::image_shift<D>* shifts = table.shifts();
-    double l[D];
-    S rate[D], length_rate[D];
-    for (int a = 0; a < D; ++a) {
-      l[a] = box_.lengths()[a];
-      rate[a] = S(box_.strain_rate()[a]);
-      length_rate[a] = S(box_.length_rate()[a]);
-    }
-    S* __restrict row_force = pair_force_.data();
-    S* __restrict column_force = column_force_.data();
-    S* __restrict force = p.forces().data()->data();
+    const pair_frame frame = this->frame();
     const Law law = law_;
     double dashpot = 0, box_power = 0;
     bool excessive = false;
     for (std::size_t k = begin; k < end; ++k) {
       const std::size_t i = first[k], j = second[k];
-      const std::int8_t* m = shifts[k].data();
-      auto g = pair_separation<S, D>(x + i * D, x + j * D, m, l, radius[i], radius[j]);
-      if (!g.touching) {
-        if constexpr (!Scatter) {
-          for (int a = 0; a < D; ++a) {
-            row_force[k * D + a] = S(0);
-            column_force[std::size_t(slot[k]) * D + a] = S(0);
-          }
-        }
-        continue;
-      }
+      auto g = pair_separation<S, D>(x + i * D, x + j * D, shifts[k].data(), frame.l, radius[i],
+                                     radius[j]);
+      if (!g.touching) continue;
       resolve_contact(g);
-      contact::normal_contact<S> c{g.overlap, S(0), radius[i], radius[j]};
-      S un = 0;
-      if constexpr (dissipative || Track)
-        un = affine_normal_velocity<remaps_positions>(g, m, rate, length_rate);
-      if constexpr (dissipative) {
-        S vn = normal_velocity(g, v + i * D, v + j * D);
-        if constexpr (DashpotFull) vn += un;
-        c.overlap_rate = -vn;
-      }
-      const S f = law.normal_force(c);
+      const auto r = respond<Track, DashpotFull>(law, g, v, i, j, frame, radius[i], radius[j]);
       for (int a = 0; a < D; ++a) {
-        const S fa = detail::rounded(f * g.normal[a]);
-        if constexpr (Scatter) {
-          force[i * D + a] += fa;
-          force[j * D + a] -= fa;
-        } else {
-          row_force[k * D + a] = fa;
-          column_force[std::size_t(slot[k]) * D + a] = fa;
-        }
+        const S fa = r.force * g.normal[a];
+        force[i * D + a] += fa;
+        force[j * D + a] -= fa;
       }
       if constexpr (Track) {
-        const S elastic = law.elastic_force(c);
-        dashpot = detail::multiply_add(double(f - elastic), double(c.overlap_rate), dashpot);
-        box_power = detail::multiply_add(-double(DashpotFull ? f : elastic), double(un), box_power);
+        dashpot = detail::multiply_add(double(r.dashpot_force), double(r.overlap_rate), dashpot);
+        box_power = detail::multiply_add(-double(r.box_force), double(r.affine_velocity), box_power);
       }
       excessive |= g.overlap > S(divergence_overlap) * g.contact_distance;
     }
     block_dashpot_[b] = dashpot;
     block_box_[b] = box_power;
     block_excessive_[b] = excessive;
+#endif
   }
 
-  /// Pass 2 on particle block b: F_i = −Σ_{k∈column i} f_k n_k + Σ_{k∈row i} f_k n_k, both from
-  /// contiguous memory, one term at a time in increasing k (the order in which pass 1's scatter
-  /// adds them: so one thread and several give the same bits); then background friction.
-  /// Gathered: take the contact forces from pass 1's pair fields, else from p.forces().
-  template <bool Track, bool AffineFriction, bool Gathered>
-  void particle_pass(particles_type& p, std::size_t b) {
+  /// The box's lengths and rates as a pair loop reads them.
+  struct pair_frame {
+    double l[dimension], inverse_l[dimension];
+    scalar_type rate[dimension], length_rate[dimension];
+  };
+  pair_frame frame() const noexcept {
+    pair_frame f;
+    for (int a = 0; a < dimension; ++a) {
+      f.l[a] = box_.lengths()[a];
+      f.inverse_l[a] = 1.0 / f.l[a];
+      f.rate[a] = scalar_type(box_.strain_rate()[a]);
+      f.length_rate[a] = scalar_type(box_.length_rate()[a]);
+    }
+    return f;
+  }
+
+  /// The law on one touching pair: its force f and, for the flows, the dashpot's share f − φ'(δ)
+  /// with the overlap rate δ̇ (dashpot power (f − φ'(δ)) δ̇) and the part of f that sees the affine
+  /// velocity with n·u (box power −f_box n·u).
+  struct pair_response {
+    scalar_type force, dashpot_force = 0, overlap_rate = 0, box_force = 0, affine_velocity = 0;
+  };
+  template <bool Track, bool DashpotFull>
+  static pair_response respond(const Law& law, const contact_geometry<scalar_type, dimension>& g,
+                               const scalar_type* v, std::size_t i, std::size_t j,
+                               const pair_frame& frame, scalar_type radius_i,
+                               scalar_type radius_j) noexcept {
+    using S = scalar_type;
+    contact::normal_contact<S> c{g.overlap, S(0), radius_i, radius_j};
+    S un = 0;
+    if constexpr (Law::is_dissipative || Track)
+      un = affine_normal_velocity<remaps_positions>(g, frame.rate, frame.length_rate);
+    if constexpr (Law::is_dissipative) {
+      S vn = normal_velocity(g, v, i, j);
+      if constexpr (DashpotFull) vn += un;
+      c.overlap_rate = -vn;
+    }
+    pair_response r{law.normal_force(c)};
+    if constexpr (Track) {
+      const S elastic = law.elastic_force(c);
+      r.dashpot_force = r.force - elastic;
+      r.overlap_rate = c.overlap_rate;
+      r.box_force = DashpotFull ? r.force : elastic;
+      r.affine_velocity = un;
+    }
+    return r;
+  }
+
+#if GRANUM_VECTOR_PAIRS
+  /// f_k n_k of the pairs [begin, end) into the row-order pair field, and block b's flows: every
+  /// pair is resolved under its nearest image, and a pair apart gets the law at zero overlap
+  /// multiplied by 0 (arithmetic on every pair: no branch, no masked load).
+  template <bool Track, bool DashpotFull>
+  void pair_forces(const particles_type& p, std::size_t b, std::size_t begin, std::size_t end) {
     using S = scalar_type;
     constexpr int D = dimension;
     const auto& table = pairs();
+    const double* __restrict x = p.positions().data()->data();
+    const S* __restrict v = p.velocities().data()->data();
+    const S* __restrict radius = p.radii().data();
+    const std::uint32_t* __restrict first = table.first();
+    const std::uint32_t* __restrict second = table.second();
+    S* __restrict row_force = pair_force_.data();
+    double* __restrict pair_dashpot = pair_dashpot_.data();
+    double* __restrict pair_box = pair_box_.data();
+    const pair_frame frame = this->frame();
+    const Law law = law_;
+    const S limit = S(divergence_overlap);
+    int excessive = 0;
+    // the loop writes only the pair fields, which nothing in it reads
+    GRANUM_IVDEP
+    for (std::size_t k = begin; k < end; ++k) {
+      const std::size_t i = first[k], j = second[k];
+      auto g = nearest_pair_geometry<S, D>(x, i, j, frame.l, frame.inverse_l, radius[i], radius[j]);
+      excessive |= int(g.overlap > limit * g.contact_distance);
+      const S on = g.touching ? S(1) : S(0);
+      g.overlap = g.touching ? g.overlap : S(0);
+      const auto r = respond<Track, DashpotFull>(law, g, v, i, j, frame, radius[i], radius[j]);
+      const S f = on * r.force;
+      for (int a = 0; a < D; ++a) row_force[k * D + a] = f * g.normal[a];
+      if constexpr (Track) {
+        pair_dashpot[k] = double(on * r.dashpot_force) * double(r.overlap_rate);
+        pair_box[k] = -double(on * r.box_force) * double(r.affine_velocity);
+      }
+    }
+    double dashpot = 0, box_power = 0;
+    if constexpr (Track) {
+      for (std::size_t k = begin; k < end; ++k) {
+        dashpot += pair_dashpot[k];
+        box_power += pair_box[k];
+      }
+    }
+    block_dashpot_[b] = dashpot;
+    block_box_[b] = box_power;
+    block_excessive_[b] = char(excessive != 0);
+  }
+#endif
+
+  /// Pass 2 on particle block b: F_i = the partitions' sums of pass 1 added in partition order
+  /// (partition 0 is p.forces() itself), then background friction.
+  template <bool Track, bool AffineFriction>
+  void particle_pass(particles_type& p, std::size_t b, std::size_t partitions) {
+    using S = scalar_type;
+    constexpr int D = dimension;
     const std::size_t n = p.size();
     const std::size_t begin = b * particle_block, end = std::min(n, begin + particle_block);
     S* __restrict force = p.forces().data()->data();
-    const S* __restrict row_force = pair_force_.data();
-    const S* __restrict column_force = column_force_.data();
-    const std::uint32_t* rows = table.row_offsets().data();
-    const std::uint32_t* columns = table.column_offsets().data();
     double background = 0;
     for (std::size_t i = begin; i < end; ++i) {
-      S sum[D] = {};
-      if constexpr (Gathered) {
-        for (std::size_t c = columns[i]; c < columns[i + 1]; ++c)
-          for (int a = 0; a < D; ++a) sum[a] -= column_force[c * D + a];
-        for (std::size_t k = rows[i]; k < rows[i + 1]; ++k)
-          for (int a = 0; a < D; ++a) sum[a] += row_force[k * D + a];
-      } else {
-        for (int a = 0; a < D; ++a) sum[a] = force[i * D + a];
-      }
+      S sum[D];
+      for (int a = 0; a < D; ++a) sum[a] = force[i * D + a];
+      for (std::size_t c = 1; c < partitions; ++c)
+        for (int a = 0; a < D; ++a) sum[a] += partial_force_[c - 1][i * D + a];
       if constexpr (Damping::enabled) {
         const S gamma = damping_.coefficient;
         const S* vi = p.velocities()[i].data();
@@ -630,26 +726,25 @@ class particle_system {
   void evaluate(particles_type& p, After& after, bool buffers_ready) {
     const std::size_t n = p.size();
     const std::size_t blocks = detail::block_count(n, particle_block);
-    auto finish_block = [&](std::size_t b) {
+    const std::size_t partitions = partition_count(blocks);
+    if (!buffers_ready) errors_.single([&] { resize_buffers(n); });
+    // pass 1 by partition: its blocks in order, scattered into the partition's own forces
+    auto partition = [&](std::size_t c) {
+      scalar_type* force = c == 0 ? p.forces().data()->data() : partial_force_[c - 1].data();
+      std::fill(force, force + n * std::size_t(dimension), scalar_type(0));
+      for (std::size_t b = c * blocks / partitions; b < (c + 1) * blocks / partitions; ++b)
+        pair_pass<Track, DashpotFull>(p, b, force);
+    };
+    auto finish = [&](std::size_t b) {
+      particle_pass<Track, AffineFriction>(p, b, partitions);
       after(b, b * particle_block, std::min(n, (b + 1) * particle_block));
     };
     if (detail::team_size() == 1) {
-      if (!buffers_ready) resize_buffers(blocks, false);
-      auto& force = p.forces();
-      std::fill(force.begin(), force.end(), vector_type::Zero());
-      for (std::size_t b = 0; b < blocks; ++b) pair_pass<Track, DashpotFull, true>(p, b);
-      for (std::size_t b = 0; b < blocks; ++b) {
-        particle_pass<Track, AffineFriction, false>(p, b);
-        finish_block(b);
-      }
+      for (std::size_t c = 0; c < partitions; ++c) partition(c);
+      for (std::size_t b = 0; b < blocks; ++b) finish(b);
     } else {
-      if (!buffers_ready) errors_.single([&] { resize_buffers(blocks, true); });
-      detail::for_blocks(blocks,
-                         [&](std::size_t b) { pair_pass<Track, DashpotFull, false>(p, b); });
-      detail::for_blocks(blocks, [&](std::size_t b) {
-        particle_pass<Track, AffineFriction, true>(p, b);
-        finish_block(b);
-      });
+      detail::for_blocks(partitions, partition);
+      detail::for_blocks(blocks, finish);
     }
     errors_.single([&] {
       energy_flows flows;
@@ -666,11 +761,20 @@ class particle_system {
     });
   }
 
-  void resize_buffers(std::size_t blocks, bool pair_fields) {
-    if (pair_fields) {
-      pair_force_.resize(pairs().size() * std::size_t(dimension));
-      column_force_.resize(pairs().size() * std::size_t(dimension));
-    }
+  /// Partitions of pass 1 for `blocks` blocks: options().force_partitions, at most one per block.
+  std::size_t partition_count(std::size_t blocks) const noexcept {
+    return std::max<std::size_t>(1, std::min<std::size_t>(options_.force_partitions, blocks));
+  }
+
+  void resize_buffers(std::size_t n) {
+    const std::size_t blocks = detail::block_count(n, particle_block);
+#if GRANUM_VECTOR_PAIRS
+    pair_force_.resize(pairs().size() * std::size_t(dimension));
+    pair_dashpot_.resize(pairs().size());
+    pair_box_.resize(pairs().size());
+#endif
+    partial_force_.resize(partition_count(blocks) - 1);
+    for (auto& f : partial_force_) f.resize(n * std::size_t(dimension));
     block_dashpot_.assign(blocks, 0.0);
     block_box_.assign(blocks, 0.0);
     block_excessive_.assign(blocks, 0);
@@ -691,7 +795,9 @@ class particle_system {
   double allowed_ = 0;
   bool rebuild_ = false;
   std::vector<char> moved_;
-  std::vector<scalar_type> pair_force_, column_force_;
+  std::vector<scalar_type> pair_force_;
+  std::vector<std::vector<scalar_type>> partial_force_;
+  std::vector<double> pair_dashpot_, pair_box_;
   std::vector<double> block_dashpot_, block_box_, block_background_;
   std::vector<char> block_excessive_;
 };

@@ -3,13 +3,8 @@
 //
 // Pair k is (first[k], second[k]) with first < second and the integer image shift m of the second
 // particle (x_j + m ⊙ L is the image of j nearest to i when the table was built). Pairs are stored
-// in rows: the pairs of particle i as first are k ∈ [row_offsets[i], row_offsets[i+1]). The
-// transpose lists, for every particle j, the pairs in which j is second: column_pairs[c] for
-// c ∈ [column_offsets[j], column_offsets[j+1]), in increasing k. With both, the force on a particle
-// is a sum over its own pairs in a fixed order, Σ_{k∈row i} w_k − Σ_{k∈column i} w_k, whatever the
-// number of threads: the kernel needs neither atomics nor per-thread force buffers. column_slot[k]
-// is the position c of pair k in the column order, so that a kernel can write a pair's force
-// straight into column order and sum each column from contiguous memory.
+// in rows: the pairs of particle i as first are k ∈ [row_offsets[i], row_offsets[i+1]), so that a
+// block of particles owns a contiguous run of pairs.
 
 #include <cstdint>
 #include <vector>
@@ -35,20 +30,9 @@ class pair_table {
     shifts_.push_back(m);
     ++row_offsets_[i + 1];
   }
-  /// Completes the row offsets and builds the transpose.
+  /// Completes the row offsets.
   void finish() {
     for (std::size_t i = 0; i < particles_; ++i) row_offsets_[i + 1] += row_offsets_[i];
-    column_offsets_.assign(particles_ + 1, 0);
-    for (std::uint32_t j : second_) ++column_offsets_[j + 1];
-    for (std::size_t i = 0; i < particles_; ++i) column_offsets_[i + 1] += column_offsets_[i];
-    column_pairs_.resize(second_.size());
-    column_slot_.resize(second_.size());
-    std::vector<std::uint32_t> fill(column_offsets_.begin(), column_offsets_.end() - 1);
-    for (std::size_t k = 0; k < second_.size(); ++k) {
-      const std::uint32_t c = fill[second_[k]]++;
-      column_pairs_[c] = std::uint32_t(k);
-      column_slot_[k] = c;
-    }
   }
 
   std::size_t size() const noexcept { return first_.size(); }
@@ -57,16 +41,13 @@ class pair_table {
   const std::uint32_t* second() const noexcept { return second_.data(); }
   const image_shift<D>* shifts() const noexcept { return shifts_.data(); }
   const std::vector<std::uint32_t>& row_offsets() const noexcept { return row_offsets_; }
-  const std::vector<std::uint32_t>& column_offsets() const noexcept { return column_offsets_; }
-  const std::vector<std::uint32_t>& column_pairs() const noexcept { return column_pairs_; }
-  const std::vector<std::uint32_t>& column_slot() const noexcept { return column_slot_; }
   const std::vector<std::uint32_t>& seconds() const noexcept { return second_; }
 
  private:
   std::size_t particles_ = 0;
   std::vector<std::uint32_t> first_, second_;
   std::vector<image_shift<D>> shifts_;
-  std::vector<std::uint32_t> row_offsets_{0}, column_offsets_{0}, column_pairs_, column_slot_;
+  std::vector<std::uint32_t> row_offsets_{0};
 };
 
 }  // namespace granum::neighbor

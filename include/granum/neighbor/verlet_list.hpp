@@ -2,7 +2,8 @@
 // Verlet neighbour list with a skin, built from a cell list (Allen & Tildesley, Computer
 // Simulation of Liquids, 2nd ed., §5.3; doi:10.1093/oso/9780198803195.001.0001).
 //
-// The list holds each pair i < j within r_list = 2 r_max + skin once, with the integer image
+// The list holds each pair i < j within r_i + r_j + skin once (cells are sized by the largest reach,
+// r_list = 2 r_max + skin), with the integer image
 // shift m of j (x_j + m ⊙ L is the image of j nearest to i at build time). Positions are wrapped
 // into the box only when the list is built, so m stays valid between builds and a branch vector is
 // x_i − x_j − m ⊙ L, exact while the box deforms (under the affine drive every position and image
@@ -169,11 +170,12 @@ class verlet_list {
     }
 
     table_.start(n);
-    const double range2 = range_ * range_;
+    const auto& radius = p.radii();
     auto consider = [&](std::size_t i, std::size_t j) {
       const image_shift<D> m = nearest_image<D>(x[i], x[j], l);
       const vec<double, D> r = x[i] - x[j] - shift_vector<D>(m, l);
-      if (r.squaredNorm() < range2) table_.add(std::uint32_t(i), std::uint32_t(j), m);
+      const double reach = double(radius[i]) + double(radius[j]) + skin_;
+      if (r.squaredNorm() < reach * reach) table_.add(std::uint32_t(i), std::uint32_t(j), m);
     };
     for (std::size_t i = 0; i < n; ++i) {
       if (use_cells) {
