@@ -157,9 +157,9 @@ int main(int argc, char** argv) {
     double total = 0;
     for (std::size_t cycle = 1; cycle <= cycles; ++cycle) {
       forces = failed = 0;
-      auto observer = [&](const auto&, const auto&, std::size_t step,
-                          const gm::minimize_result& r) {
-        if (step > 0) forces += r.force_evaluations, failed += !r.converged();
+      auto observer = [&](const auto&, const auto&, const step_info& info) {
+        const gm::minimize_result& r = *info.relaxation;
+        if (info.step > 0) forces += r.force_evaluations, failed += !r.converged();
       };
       start = clock_type::now();
       gm::aqs(sys, p, 80, 1, solver, gm::convergence::relative(tolerance), observer);

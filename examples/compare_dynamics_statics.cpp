@@ -99,7 +99,7 @@ int run(int argc, char** argv) {
   auto quasi_static = make_system();
   const auto statics =
       gm::aqs(quasi_static, r, strain_steps, 1, solver, gm::convergence::relative(tolerance),
-              [&](const auto& s, const auto& state, std::size_t, const gm::minimize_result&) {
+              [&](const auto& s, const auto& state, const step_info&) {
                 static_rows.push_back(measure(s, state));
               });
   std::printf("statics (%s): %s, %zu strain steps, %zu force evaluations, %zu Hessian products\n",

@@ -3,7 +3,10 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <functional>
 #include <string>
+
+#include <granum/run/observers.hpp>
 
 #include "support.hpp"
 
@@ -73,26 +76,19 @@ double balance_error(double steps_per_contact) {
   granum::particle_system sys(contact::linear_spring_dashpot<double>(k, gamma_n), box,
                               neighbor::verlet_list<D>{},
                               damping::background_friction<double>(0.1 * gamma_n));
-  double b0 = 0, worst = 0, scale = 0;
-  auto watch = [&](const auto& s, const auto& q, const step_info& info) {
-    const auto e = observe::energies(s, q);
-    if (info.step == 0) b0 = e.balance;
-    scale = std::max({scale, e.potential + e.kinetic,
-                      e.dissipated_dashpot + e.dissipated_background, std::abs(e.work)});
-    worst = std::max(worst, std::abs(e.balance - b0));
-  };
+  energy_balance balance;
   const std::size_t steps = std::size_t(std::llround(120 * tc / dt));  // one full cycle
-  auto result = integrate_steps(velocity_verlet{}, sys, p, dt, steps, every(10, watch));
+  auto result = integrate_steps(velocity_verlet{}, sys, p, dt, steps, every(10, std::ref(balance)));
   REQUIRE(result.ok());
   const auto e = observe::energies(sys, p);
   MESSAGE("D = " << D << ", dt = t_c/" << steps_per_contact << ": " << steps << " steps, work "
                  << e.work << " J, dissipated " << e.dissipated_dashpot << " + "
-                 << e.dissipated_background << " J, max balance error " << worst
-                 << " J = " << worst / scale << " of the largest term");
+                 << e.dissipated_background << " J, max balance error " << balance.error
+                 << " J = " << balance.relative_error() << " of the largest term");
   CHECK(e.work != 0);
   CHECK(e.dissipated_dashpot > 0);
   CHECK(e.dissipated_background > 0);
-  return worst / scale;
+  return balance.relative_error();
 }
 }  // namespace
 

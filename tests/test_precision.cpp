@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include <granum/core/convert.hpp>
 #include <granum/prepare/random_packing.hpp>
 #include "support.hpp"
 
@@ -11,19 +12,10 @@ using namespace granum;
 
 namespace {
 template <class S, int D>
-particles<S, D> convert(const particles<double, D>& p) {
-  particles<S, D> q;
-  for (std::size_t i = 0; i < p.size(); ++i)
-    q.add(p.positions()[i], S(p.radii()[i]), S(p.masses()[i]), p.velocities()[i].template cast<S>(),
-          p.ids()[i]);
-  return q;
-}
-
-template <class S, int D>
 std::vector<std::pair<double, double>> shear_stress(const particles<double, D>& start,
                                                     const vec<double, D>& lengths, double k,
                                                     double gamma_n) {
-  auto p = convert<S, D>(start);
+  auto p = scalar_cast<S>(start);
   using shear = boundary::pure_shear<D, boundary::one_sided_cosine>;
   const double dt = 1.3e-5;
   granum::particle_system sys(contact::linear_spring_dashpot<S>(S(k), S(gamma_n)),

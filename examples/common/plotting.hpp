@@ -3,6 +3,7 @@
 // $GRANUM_PYTHON, then Debian's /usr/bin/python3, then python3 on PATH.
 
 #include <cstdlib>
+#include <iostream>
 #include <string>
 
 namespace examples {
@@ -49,6 +50,16 @@ inline std::string run_plot_script(const std::string& script, const std::string&
            "/usr/bin/python3, python3); install python3-matplotlib or set GRANUM_PYTHON";
   }
   return run_python_script(python, script, args);
+}
+
+/// Runs `script args` and says on stderr what it made (`made`, unless quiet) or why it did not.
+inline void plot(const std::string& script, const std::string& args, const std::string& made,
+                 bool quiet) {
+  const std::string problem = run_plot_script(script, args);
+  if (!problem.empty())
+    std::cerr << "plots not made: " << problem << '\n';
+  else if (!quiet)
+    std::cerr << "plots: " << made << '\n';
 }
 
 }  // namespace examples

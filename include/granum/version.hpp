@@ -30,4 +30,15 @@ constexpr const char* compiler =
 #endif
     ", C++ " GRANUM_DETAIL_STRINGIFY(__cplusplus);
 
+/// The build type and every compile flag of a program built with granum's CMake, which defines
+/// GRANUM_BUILD_TYPE and GRANUM_BUILD_FLAGS for its programs; null otherwise (internal linkage,
+/// as compiler).
+#if defined(GRANUM_BUILD_FLAGS)
+constexpr const char* build_type = GRANUM_BUILD_TYPE;
+constexpr const char* build_flags = GRANUM_BUILD_FLAGS;
+#else
+constexpr const char* build_type = nullptr;
+constexpr const char* build_flags = nullptr;
+#endif
+
 }  // namespace granum

@@ -181,8 +181,8 @@ TEST_CASE("3D AQS: the box's work equals the energy change of a stable crystal; 
   using protocol = boundary::pure_shear<3, boundary::linear_ramp>;
   const double amplitude = 2e-3;
   std::vector<double> energy, tau, gamma;
-  const auto record = [&](const auto& sy, const auto& q, std::size_t,
-                          const gm::minimize_result& m) {
+  const auto record = [&](const auto& sy, const auto& q, const step_info& info) {
+    const gm::minimize_result& m = *info.relaxation;
     CHECK(m.converged());
     energy.push_back(m.energy);
     tau.push_back(observe::deviatoric_stress<3>(observe::stress(sy, q, false)));

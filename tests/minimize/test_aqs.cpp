@@ -2,7 +2,10 @@
 // against the stress change of a small AQS step divided by its strain.
 #include <doctest/doctest.h>
 
+#include <optional>
 #include <vector>
+
+#include <granum/run/quasi_static.hpp>
 
 #include "support.hpp"
 
@@ -58,8 +61,8 @@ TEST_CASE("AQS stress follows slow dynamic shear (I ~ 1e-5) within 0.1 % of p") 
     granum::particle_system sys(contact::linear_spring_dashpot<double>(testing::stiffness, dashpot),
                                 make_box(), neighbor::verlet_list<2>{},
                                 granum::damping::background_friction<double>(background));
-    auto observer = [&](const auto& sy, const auto& q, std::size_t, const gm::minimize_result& r) {
-      CHECK(r.converged());
+    auto observer = [&](const auto& sy, const auto& q, const step_info& info) {
+      CHECK(info.relaxation->converged());
       const auto sigma = observe::stress(sy, q);
       p_aqs.push_back(observe::pressure<2>(sigma));
       tau_aqs.push_back(observe::deviatoric_stress<2>(sigma));
@@ -75,8 +78,8 @@ TEST_CASE("AQS stress follows slow dynamic shear (I ~ 1e-5) within 0.1 % of p") 
     auto p = s.p;
     granum::particle_system sys(contact::linear_spring_dashpot<double>(testing::stiffness, 0.0),
                                 make_box(), neighbor::verlet_list<2>{});
-    const auto r = gm::aqs(sys, p, samples, 1, gm::trust_region{}, gm::convergence::relative(1e-10),
-                           gm::no_aqs_observer{});
+    const auto r =
+        gm::aqs(sys, p, samples, 1, gm::trust_region{}, gm::convergence::relative(1e-10));
     CHECK(r.status == run_status::completed);
     double moved = 0;
     for (std::size_t i = 0; i < p.size(); ++i)
@@ -123,8 +126,8 @@ TEST_CASE("elastic moduli from the Hessian = stress change of a small AQS step /
         boundary::periodic_box<2, protocol>(protocol(s.lengths, boundary::linear_ramp{h, 1.0})),
         neighbor::verlet_list<2>{});
     std::vector<double> tau, gamma, pressure;
-    auto observer = [&](const auto& sy, const auto& q, std::size_t, const gm::minimize_result& r) {
-      REQUIRE(r.converged());
+    auto observer = [&](const auto& sy, const auto& q, const step_info& info) {
+      REQUIRE(info.relaxation->converged());
       const auto sigma = observe::stress(sy, q, false);
       tau.push_back(observe::deviatoric_stress<2>(sigma));
       pressure.push_back(observe::pressure<2>(sigma));
@@ -159,4 +162,59 @@ TEST_CASE("elastic moduli from the Hessian = stress change of a small AQS step /
     MESSAGE("AQS step: B = " << b_step << " N/m");
     CHECK(moduli.bulk_modulus_B == doctest::Approx(b_step).epsilon(2e-3));
   }
+}
+
+TEST_CASE("a quasi-static run resumed from its state takes the steps of a whole run") {
+  const auto s = relaxed_packing(120, 0.86, 73);
+  using protocol = boundary::pure_shear<2, boundary::symmetric_sine>;
+  const auto make_system = [&] {
+    return granum::particle_system(contact::linear_spring_dashpot<double>(testing::stiffness, 0.0),
+                                   boundary::periodic_box<2, protocol>(
+                                       protocol(s.lengths, boundary::symmetric_sine{2e-3, 1.0})),
+                                   neighbor::verlet_list<2>{});
+  };
+  const quasi_static<gm::fire2> aqs{6, {}, gm::convergence::relative(1e-11)};
+  std::vector<double> whole_tau, resumed_tau;
+  const auto record = [](std::vector<double>& tau) {
+    return [&tau](const auto& sy, const auto& q, const step_info& info) {
+      CHECK(info.relaxation->converged());
+      tau.push_back(observe::deviatoric_stress<2>(observe::stress(sy, q, false)));
+    };
+  };
+  auto p_whole = s.p;
+  auto sys_whole = make_system();
+  const auto whole = run_cycles(aqs, sys_whole, p_whole, 2, record(whole_tau));
+  REQUIRE(whole.status == run_status::completed);
+  CHECK(whole.steps == 12);
+  CHECK(whole_tau.size() == 13);
+  CHECK(whole.iterations > 0);
+
+  // stopped after strain step 7 (a checkpoint there: system, particles, state), resumed
+  auto p = s.p;
+  auto sys = make_system();
+  run_state state;
+  std::optional<decltype(sys)> saved_system;
+  std::optional<particles<double, 2>> saved_particles;
+  run_state saved_state;
+  auto checkpoint = [&](const auto& sy, const auto& q, const step_info& info) {
+    if (info.step == 7) saved_system.emplace(sy), saved_particles.emplace(q), saved_state = state;
+    return info.step == 9 ? observer_action::stop : observer_action::proceed;
+  };
+  const auto stopped = run_cycles(aqs, sys, p, 2, state, record(resumed_tau), checkpoint);
+  CHECK(stopped.status == run_status::stopped);
+  CHECK(state.step == 9);
+  REQUIRE(saved_system);
+  CHECK(saved_state.samples == 8);
+  resumed_tau.resize(8);
+  const auto resumed =
+      run_cycles(aqs, *saved_system, *saved_particles, 2, saved_state, record(resumed_tau));
+  REQUIRE(resumed.status == run_status::completed);
+  CHECK(resumed.steps == whole.steps);
+  CHECK(resumed.iterations == whole.iterations);
+  CHECK(resumed.force_evaluations == whole.force_evaluations);
+  CHECK(resumed_tau == whole_tau);
+  double moved = 0;
+  for (std::size_t i = 0; i < p_whole.size(); ++i)
+    moved = std::max(moved, (saved_particles->positions()[i] - p_whole.positions()[i]).norm());
+  CHECK(moved == 0);
 }

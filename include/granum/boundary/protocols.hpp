@@ -10,11 +10,16 @@
 //   linear_ramp        λ = 1 + g min(t, T)/T             once (LAMMPS fix deform x scale, y volume)
 // With SPEC §3's convention (γ = ε_yy − ε_xx = 2 ln λ), the one-sided cycle peaks at
 // γ = 2 ln(1 + 2g) ≈ 4g and the symmetric one swings between ±2 ln(1 + g).
+//
+// Chosen at run time (a program's --profile flag): stretch_profile names one, any_stretch holds
+// it (make_stretch), and peak_rate_factor gives T max|dγ/dt| of each.
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <string_view>
 #include <utility>
+#include <variant>
 
 #include "granum/core/error.hpp"
 #include "granum/core/vector.hpp"
@@ -57,6 +62,65 @@ struct linear_ramp {
   double stretch(double t) const { return 1.0 + amplitude * std::clamp(t / duration, 0.0, 1.0); }
   double period() const { return duration; }
 };
+
+enum class stretch_profile { one_sided, symmetric, ramp };
+
+/// "one-sided", "symmetric", "ramp".
+inline const char* to_string(stretch_profile p) noexcept {
+  switch (p) {
+    case stretch_profile::one_sided:
+      return "one-sided";
+    case stretch_profile::symmetric:
+      return "symmetric";
+    case stretch_profile::ramp:
+      return "ramp";
+  }
+  return "unknown";
+}
+
+/// The profile of a name of to_string; refuses others.
+inline stretch_profile stretch_profile_named(std::string_view name) {
+  for (auto p : {stretch_profile::one_sided, stretch_profile::symmetric, stretch_profile::ramp})
+    if (name == to_string(p)) return p;
+  throw invalid_input(detail::concat("unknown stretch profile '", name,
+                                     "'; expected one-sided, symmetric or ramp"));
+}
+
+/// T max|dγ/dt| of a profile of amplitude g over its period T, with γ = 2 ln λ at small g: the
+/// cosine's λ' peaks at g π/T_half = 2π g/T, the sine's at 2π g/T, the ramp's is g/T.
+inline double peak_rate_factor(stretch_profile p, double g) noexcept {
+  if (p == stretch_profile::ramp) return 2.0 * g;
+  return 4.0 * std::numbers::pi * g;
+}
+
+/// The peak of |γ| = |2 ln λ| over a cycle: 2 ln(1 + 2g) one-sided, 2 ln(1 + g) otherwise.
+inline double peak_shear_strain(stretch_profile p, double g) noexcept {
+  return p == stretch_profile::one_sided ? 2 * std::log1p(2 * g) : 2 * std::log1p(g);
+}
+
+/// A stretch of a profile chosen at run time.
+struct any_stretch {
+  std::variant<one_sided_cosine, symmetric_sine, linear_ramp> shape;
+  double stretch(double t) const {
+    return std::visit([t](const auto& s) { return s.stretch(t); }, shape);
+  }
+  double period() const {
+    return std::visit([](const auto& s) { return s.period(); }, shape);
+  }
+};
+
+/// The stretch of profile p with amplitude g and one cycle (the ramp: its duration) of `cycle`.
+inline any_stretch make_stretch(stretch_profile p, double g, double cycle) {
+  switch (p) {
+    case stretch_profile::one_sided:
+      return {one_sided_cosine{g, 0.5 * cycle}};
+    case stretch_profile::symmetric:
+      return {symmetric_sine{g, cycle}};
+    case stretch_profile::ramp:
+      break;
+  }
+  return {linear_ramp{g, cycle}};
+}
 
 /// Isochoric pure shear of a periodic box with stretch λ(t) along x.
 template <int D, class Stretch>

@@ -13,11 +13,9 @@
 #include <type_traits>
 
 #include "granum/concepts/system.hpp"
+#include "granum/core/run_result.hpp"
 
 namespace granum {
-
-struct step_info;
-enum class observer_action;
 
 template <class St, class Sys>
 concept Stepper = ForceSystem<Sys> &&

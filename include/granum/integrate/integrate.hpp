@@ -3,9 +3,10 @@
 // a result object and observers that may end the run).
 //
 // An observer is a callable obs(const System&, const Particles&, const step_info&) returning
-// void or observer_action; it sees the state after every step (and the initial one, step 0),
-// must not change the run, and may ask it to stop. every(k, obs) thins it out; stop_when(pred)
-// turns a predicate into a stop condition.
+// void or observer_action (core/run_result.hpp); it sees the state after every step (and the
+// initial one, step 0), must not change the run, and may ask it to stop. every(k, obs) thins it
+// out; stop_when(pred) turns a predicate into a stop condition. Cyclic protocols with samples,
+// progress that can be saved and resumed, and the quasi-static path: run/cycles.hpp.
 
 #include <cmath>
 #include <cstddef>
@@ -19,26 +20,6 @@
 #include "granum/integrate/time_step.hpp"
 
 namespace granum {
-
-struct step_info {
-  std::size_t step;  ///< steps taken in this run
-  double time;       ///< simulated time [s]
-  double dt;         ///< the step [s]
-};
-
-enum class observer_action { proceed, stop };
-
-namespace detail {
-template <class Obs, class System, class Particles>
-observer_action call_observer(Obs& obs, const System& sys, const Particles& p, const step_info& s) {
-  if constexpr (std::is_void_v<decltype(obs(sys, p, s))>) {
-    obs(sys, p, s);
-    return observer_action::proceed;
-  } else {
-    return obs(sys, p, s);
-  }
-}
-}  // namespace detail
 
 /// Calls obs on every k-th step (and step 0).
 template <class Obs>
@@ -58,6 +39,36 @@ auto stop_when(Pred pred) {
   };
 }
 
+namespace detail {
+/// Step n of a run (from t0 + n dt to t0 + (n + 1) dt) with the drivers' divergence guard: false,
+/// with the result closed as diverged, when the kinetic energy is not finite or an overlap
+/// reached the system's divergence_overlap. Fills result.steps and result.time.
+template <class St, class System>
+bool guarded_step(const St& stepper, System& sys, typename System::particles_type& p, double t0,
+                  double dt, std::size_t n, run_result& result) {
+  const double t = t0 + double(n) * dt;
+  const double t_next = t0 + double(n + 1) * dt;
+  const double kinetic = stepper.do_step(sys, p, t, t_next - t);
+  result.steps = n + 1;
+  result.time = t_next;
+  if (!std::isfinite(kinetic)) {
+    result.status = run_status::diverged;
+    result.message = detail::concat("the run went unstable at step ", n + 1, " (t = ", t_next,
+                                    " s): the kinetic energy is not finite");
+    return false;
+  }
+  if (sys.flows().excessive_overlap) {
+    result.status = run_status::diverged;
+    result.message =
+        detail::concat("the run went unstable at step ", n + 1, " (t = ", t_next,
+                       " s): an overlap reached ", sys.max_relative_overlap(p),
+                       " of the contact distance (limit ", System::divergence_overlap, ")");
+    return false;
+  }
+  return true;
+}
+}  // namespace detail
+
 /// Runs `steps` steps of size dt from the system's current time.
 template <class St, ForceSystem System, class... Observers>
 requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>&&...)run_result
@@ -69,11 +80,10 @@ requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>
   const double t0 = sys.boundary().time();
   result.time = t0;
   auto observe = [&](std::size_t n, double t) {
-    [[maybe_unused]] const step_info info{n, t, dt};
-    bool stop = false;
-    ((stop = (detail::call_observer(observers, sys, p, info) == observer_action::stop) || stop),
-     ...);
-    return stop;
+    step_info info{n, t, dt};
+    info.sample = n;
+    info.total_steps = steps;
+    return detail::notify(sys, p, info, observers...);
   };
   if (observe(0, t0)) {
     result.status = run_status::stopped;
@@ -81,26 +91,8 @@ requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>
     return result;
   }
   for (std::size_t n = 0; n < steps; ++n) {
-    const double t = t0 + double(n) * dt;
-    const double t_next = t0 + double(n + 1) * dt;
-    const double kinetic = stepper.do_step(sys, p, t, t_next - t);
-    result.steps = n + 1;
-    result.time = t_next;
-    if (!std::isfinite(kinetic)) {
-      result.status = run_status::diverged;
-      result.message = detail::concat("the run went unstable at step ", n + 1, " (t = ", t_next,
-                                      " s): the kinetic energy is not finite");
-      return result;
-    }
-    if (sys.flows().excessive_overlap) {
-      result.status = run_status::diverged;
-      result.message =
-          detail::concat("the run went unstable at step ", n + 1, " (t = ", t_next,
-                         " s): an overlap reached ", sys.max_relative_overlap(p),
-                         " of the contact distance (limit ", System::divergence_overlap, ")");
-      return result;
-    }
-    if (observe(n + 1, t_next)) {
+    if (!detail::guarded_step(stepper, sys, p, t0, dt, n, result)) return result;
+    if (observe(n + 1, result.time)) {
       result.status = run_status::stopped;
       result.message = detail::concat("stopped by an observer at step ", n + 1);
       return result;

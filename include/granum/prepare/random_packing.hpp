@@ -15,6 +15,7 @@
 #include <numbers>
 #include <random>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "granum/boundary/periodic_box.hpp"
@@ -36,6 +37,28 @@ enum class size_distribution {
   lognormal,   ///< log-normal of median sqrt(r_min r_max), log-sd ln(r_max/r_min)/4, cut to the
                ///< range
 };
+
+/// "uniform", "bidisperse", "lognormal".
+inline const char* to_string(size_distribution d) noexcept {
+  switch (d) {
+    case size_distribution::uniform:
+      return "uniform";
+    case size_distribution::bidisperse:
+      return "bidisperse";
+    case size_distribution::lognormal:
+      return "lognormal";
+  }
+  return "unknown";
+}
+
+/// The distribution of a name of to_string; refuses others.
+inline size_distribution size_distribution_named(std::string_view name) {
+  for (auto d :
+       {size_distribution::uniform, size_distribution::bidisperse, size_distribution::lognormal})
+    if (name == to_string(d)) return d;
+  throw invalid_input(granum::detail::concat("unknown size distribution '", name,
+                                             "'; expected uniform, bidisperse or lognormal"));
+}
 
 struct packing_options {
   std::size_t particles = 1000;
