@@ -54,6 +54,7 @@ static_assert(HessianSystem<system_of<contact::linear_spring_dashpot<double>>>);
 static_assert(HessianSystem<system_of<contact::hertz<float>>>);
 static_assert(ForceSystem<system_of<force_only_law>> && !EnergySystem<system_of<force_only_law>>);
 static_assert(Stepper<velocity_verlet, system_of<contact::linear_spring_dashpot<double>>>);
+static_assert(DynamicsSystem<system_of<contact::hertz<float>>>);
 static_assert(ForceSystem<granum::particle_system<contact::hertz<double>, boundary::periodic_box<3>,
                                                   neighbor::all_pairs>>);
 

@@ -1,6 +1,6 @@
 // Every minimiser finds the known minimum of small problems; descent methods never raise the
 // energy; Steihaug handles negative curvature and the boundary; a system without a Hessian is
-// refused at compile time.
+// refused at compile time; the minimisers run on an analytic landscape without particles.
 #include <doctest/doctest.h>
 
 #include <Eigen/LU>
@@ -42,6 +42,10 @@ static_assert(Minimizer<gm::trust_region, harmonic_system> &&
               Minimizer<gm::gradient_descent, harmonic_system>);
 static_assert(Minimizer<gm::nonlinear_cg, harmonic_system> &&
               Minimizer<gm::fire2, harmonic_system>);
+// the particle landscape models the landscape concepts the minimisers are constrained on
+static_assert(HessianLandscape<gm::landscape<harmonic_system>>);
+static_assert(Landscape<gm::landscape<force_only_system>> &&
+              !EnergyLandscape<gm::landscape<force_only_system>>);
 #if GRANUM_HAS_LBFGSPP
 static_assert(Minimizer<gm::lbfgs, harmonic_system> && !Minimizer<gm::lbfgs, force_only_system>);
 #endif
@@ -232,4 +236,116 @@ TEST_CASE("a minimiser that needs an energy is refused at run time by the solver
   CHECK(std::isnan(r.energy));
   CHECK_THROWS_AS(gm::minimize(sys, s.p, gm::fire2{}, gm::convergence::energy_change(1e-12)),
                   invalid_input);
+}
+
+namespace {
+/// Rosenbrock's valley in every column k of a 2×N field, E = Σ_k (a − x_k)² + b (y_k − x_k²)²,
+/// a landscape without particles: its minimum is (a, a²) in every column, E = 0.
+struct rosenbrock_landscape {
+  static constexpr int dimension = 2;
+  static constexpr bool has_energy = true;
+  static constexpr bool has_hessian = true;
+  using field_type = Eigen::Matrix<double, 2, Eigen::Dynamic>;
+  struct state_type {
+    field_type force;
+    double energy = 0, virial = 0;
+    std::size_t contacts = 0;
+  };
+  double a = 1, b = 10;
+  field_type x;
+  Eigen::VectorXd unit_mass;
+  state_type states[2];
+  int active = 0, before = 0;
+  std::size_t evaluations = 0, products = 0;
+
+  explicit rosenbrock_landscape(field_type start) : x(std::move(start)) {
+    unit_mass = Eigen::VectorXd::Ones(x.cols());
+  }
+  std::size_t size() const { return std::size_t(x.cols()); }
+  void evaluate() {
+    auto& s = states[active];
+    s.force.resize(2, x.cols());
+    s.energy = s.virial = 0;
+    for (Eigen::Index k = 0; k < x.cols(); ++k) {
+      const double u = x(0, k), w = x(1, k), valley = w - u * u;
+      s.energy += (a - u) * (a - u) + b * valley * valley;
+      s.virial += (a - u) * (a - u) + b * valley * valley;
+      s.force(0, k) = 2 * (a - u) + 4 * b * u * valley;
+      s.force(1, k) = -2 * b * valley;
+    }
+    s.contacts = size();
+    ++evaluations;
+  }
+  const state_type& state() const { return states[active]; }
+  const state_type& previous_state() const { return states[before]; }
+  const field_type& force() const { return state().force; }
+  double energy() const { return state().energy; }
+  double max_force() const { return std::sqrt(force().colwise().squaredNorm().maxCoeff()); }
+  double force_norm() const { return force().norm(); }
+  double mean_contact_force() const { return 1.0; }
+  void move(const field_type& s, double alpha) { x += alpha * s; }
+  void trial(const field_type& s, double alpha) {
+    move(s, alpha);
+    before = active;
+    active = 1 - active;
+    evaluate();
+  }
+  void reject(const field_type& s, double alpha) {
+    move(s, -alpha);
+    active = before;
+  }
+  void iteration_done(std::size_t) const {}
+  std::size_t force_evaluations() const { return evaluations; }
+  std::size_t hessian_vector_products() const { return products; }
+  const Eigen::VectorXd& inverse_masses() const { return unit_mass; }
+  double min_radius() const { return 1.0; }
+  /// A bound on the Hessian's eigenvalues (Gershgorin) over the columns.
+  double max_contact_stiffness() const {
+    double bound = 0;
+    for (Eigen::Index k = 0; k < x.cols(); ++k) {
+      const double u = x(0, k), w = x(1, k);
+      const double hxx = 2 - 4 * b * (w - u * u) + 8 * b * u * u, hxy = -4 * b * u, hyy = 2 * b;
+      bound = std::max({bound, std::abs(hxx) + std::abs(hxy), std::abs(hxy) + std::abs(hyy)});
+    }
+    return bound;
+  }
+  /// out = H v, the Hessian at the current point.
+  void hessian_vector(const field_type& v, field_type& out) {
+    out.resize(2, x.cols());
+    for (Eigen::Index k = 0; k < x.cols(); ++k) {
+      const double u = x(0, k), w = x(1, k);
+      const double hxx = 2 - 4 * b * (w - u * u) + 8 * b * u * u, hxy = -4 * b * u, hyy = 2 * b;
+      out(0, k) = hxx * v(0, k) + hxy * v(1, k);
+      out(1, k) = hxy * v(0, k) + hyy * v(1, k);
+    }
+    ++products;
+  }
+};
+static_assert(HessianLandscape<rosenbrock_landscape>);
+
+template <class Solver>
+void minimises_rosenbrock(const Solver& solver) {
+  rosenbrock_landscape::field_type start(2, 3);
+  start << -1.2, 0.5, 1.6, 1.0, -0.4, 2.1;  // columns (x, y): (−1.2, 1), (0.5, −0.4), (1.6, 2.1)
+  rosenbrock_landscape l(start);
+  const auto r = solver.run(l, gm::convergence::absolute(1e-9));
+  MESSAGE(std::string(Solver::name)
+          << ": " << std::string(to_string(r.status)) << " after " << r.iterations
+          << " iterations, " << r.force_evaluations << " evaluations, E = " << r.energy);
+  CHECK(r.converged());
+  CHECK(r.force_evaluations == l.evaluations);
+  // at the minimum (a, a²) = (1, 1): |F| ≤ 1e-9 puts x within |H⁻¹| 1e-9 of it
+  CHECK((l.x - rosenbrock_landscape::field_type::Ones(2, 3)).cwiseAbs().maxCoeff() < 1e-6);
+  CHECK(r.energy < 1e-14);
+}
+}  // namespace
+
+TEST_CASE("the minimisers find Rosenbrock's minimum on an analytic landscape without particles") {
+  minimises_rosenbrock(gm::fire2{});
+  minimises_rosenbrock(gm::fire{});
+  minimises_rosenbrock(gm::nonlinear_cg{});
+  minimises_rosenbrock(gm::trust_region{});
+#if GRANUM_HAS_LBFGSPP
+  minimises_rosenbrock(gm::lbfgs{});
+#endif
 }

@@ -1,26 +1,30 @@
 #pragma once
-// Minimizer concept: a policy that relaxes a system's particles to a minimum of its energy at
-// fixed box (SPEC §4).
+// Minimizer concepts: a policy that relaxes a landscape to a minimum of its energy (SPEC §4).
 //
-// Minimizer<M, Sys>:
+// LandscapeMinimizer<M, L>: M minimises any Landscape L (concepts/landscape.hpp).
 //   M::name                      a short name ("fire2", "trust-region", ...)
-//   M::needs                     what it asks of the system: requirement::forces (FIRE),
-//                                requirement::energy (line searches), requirement::hessian
-//                                (Hessian-vector products: Newton, quadratic-model steps)
-//   m.run(landscape, criteria)   minimises the landscape of Sys; returns a minimize_result
-// Sys must provide what M::needs: ForceSystem, EnergySystem or HessianSystem. A minimiser that
-// needs more than a system offers is refused at compile time (minimize() names the missing part).
+//   M::needs                     what it asks of the landscape: requirement::forces (FIRE),
+//                                requirement::energy (line searches: an EnergyLandscape),
+//                                requirement::hessian (Hessian-vector products: a HessianLandscape)
+//   m.run(l, criteria)           minimises l in place; returns a minimize_result
+//
+// Minimizer<M, Sys>: M minimises the particle landscape of Sys at fixed box
+// (minimize::landscape<Sys>, minimize/landscape.hpp), and Sys provides what M::needs:
+// ForceSystem, EnergySystem or HessianSystem. A minimiser that needs more than a system offers is
+// refused at compile time (minimize() names the missing part).
 
 #include <concepts>
 
+#include "granum/concepts/landscape.hpp"
 #include "granum/concepts/system.hpp"
-#include "granum/minimize/convergence.hpp"
-#include "granum/minimize/landscape.hpp"
+#include "granum/core/convergence.hpp"
 
 namespace granum {
 
 namespace minimize {
 enum class requirement { forces, energy, hessian };
+template <ForceSystem System>
+class landscape;
 }  // namespace minimize
 
 /// Whether the system provides what a minimiser of this requirement needs.
@@ -35,13 +39,17 @@ constexpr bool provides() {
   }
 }
 
-template <class M, class Sys>
-concept Minimizer = ForceSystem<Sys> &&
-    requires(const M& m, minimize::landscape<Sys>& l, const minimize::convergence& c) {
+template <class M, class L>
+concept LandscapeMinimizer = Landscape<L> && requires(const M& m, L& l, const convergence& c) {
   { M::name } -> std::convertible_to<const char*>;
   { M::needs } -> std::convertible_to<minimize::requirement>;
-  requires provides<Sys, M::needs>();
-  { m.run(l, c) } -> std::same_as<minimize::minimize_result>;
+  { m.run(l, c) } -> std::same_as<minimize_result>;
 };
+
+template <class M, class Sys>
+concept Minimizer = ForceSystem<Sys> && requires {
+  { M::needs } -> std::convertible_to<minimize::requirement>;
+  requires provides<Sys, M::needs>();
+} && LandscapeMinimizer<M, minimize::landscape<Sys>>;
 
 }  // namespace granum

@@ -69,11 +69,14 @@ bool guarded_step(const St& stepper, System& sys, typename System::particles_typ
 }
 }  // namespace detail
 
-/// Runs `steps` steps of size dt from the system's current time.
-template <class St, ForceSystem System, class... Observers>
-requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>&&...)run_result
-    integrate_steps(const St& stepper, System& sys, typename System::particles_type& p, double dt,
-                    std::size_t steps, Observers&&... observers) {
+/// Runs `steps` steps of size dt from the system's current time. A system, stepper or observer
+/// that does not model DynamicsSystem, Stepper or Observer is refused at compile time with a
+/// message naming what it misses.
+template <class St, class System, class Particles, class... Observers>
+run_result integrate_steps(const St& stepper, System& sys, Particles& p, double dt,
+                           std::size_t steps, Observers&&... observers) {
+  static_assert(detail::check_dynamics<St, System, Particles>() &&
+                (detail::check_observer<System, std::remove_cvref_t<Observers>>() && ...));
   run_result result;
   result.warnings = check_time_step(sys.law(), p, dt);
   sys.prepare(p);

@@ -14,10 +14,9 @@
 
 namespace granum::minimize {
 
-template <ForceSystem System, class Solver, class... Observers>
-run_result aqs(System& sys, typename System::particles_type& p, std::size_t strain_steps_per_cycle,
-               std::size_t cycles, const Solver& solver, const convergence& criteria = {},
-               Observers&&... observers) {
+template <class System, class Particles, class Solver, class... Observers>
+run_result aqs(System& sys, Particles& p, std::size_t strain_steps_per_cycle, std::size_t cycles,
+               const Solver& solver, const convergence& criteria = {}, Observers&&... observers) {
   return run_cycles(quasi_static<Solver>{strain_steps_per_cycle, solver, criteria}, sys, p, cycles,
                     std::forward<Observers>(observers)...);
 }

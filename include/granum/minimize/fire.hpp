@@ -26,6 +26,7 @@
 #include <limits>
 #include <numbers>
 
+#include "granum/concepts/landscape.hpp"
 #include "granum/concepts/minimizer.hpp"
 #include "granum/minimize/common.hpp"
 
@@ -199,8 +200,8 @@ struct basic_fire {
   static constexpr requirement needs = requirement::forces;
   fire_parameters parameters = Variant::defaults();
 
-  template <ForceSystem System>
-  minimize_result run(landscape<System>& l, const convergence& c) const {
+  template <Landscape L>
+  minimize_result run(L& l, const convergence& c) const {
     return detail::run_fire(parameters, l, c, name);
   }
 };

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <limits>
 
+#include "granum/concepts/landscape.hpp"
 #include "granum/concepts/minimizer.hpp"
 #include "granum/minimize/common.hpp"
 
@@ -28,9 +29,9 @@ struct gradient_descent {
   static constexpr requirement needs = requirement::hessian;
   gradient_descent_parameters parameters{};
 
-  template <HessianSystem System>
-  minimize_result run(landscape<System>& l, const convergence& c) const {
-    constexpr int D = System::dimension;
+  template <HessianLandscape L>
+  minimize_result run(L& l, const convergence& c) const {
+    constexpr int D = L::dimension;
     using namespace detail;
     minimize_result r = start_result(name, c);
     require_positive("gradient descent max move fraction", parameters.max_move_fraction);

@@ -20,6 +20,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "granum/concepts/landscape.hpp"
 #include "granum/concepts/minimizer.hpp"
 #include "granum/minimize/common.hpp"
 
@@ -48,9 +49,9 @@ struct lbfgs {
   static constexpr requirement needs = requirement::energy;
   lbfgs_parameters parameters{};
 
-  template <EnergySystem System>
-  minimize_result run(landscape<System>& l, const convergence& c) const {
-    constexpr int D = System::dimension;
+  template <EnergyLandscape L>
+  minimize_result run(L& l, const convergence& c) const {
+    constexpr int D = L::dimension;
     using namespace detail;
     minimize_result r = start_result(name, c);
     const Eigen::Index n = Eigen::Index(l.size());

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <limits>
 
+#include "granum/concepts/landscape.hpp"
 #include "granum/concepts/minimizer.hpp"
 #include "granum/minimize/common.hpp"
 
@@ -32,9 +33,9 @@ struct nonlinear_cg {
   static constexpr bool uses_curvature = true;  ///< takes the quadratic-model step when it can
   nonlinear_cg_parameters parameters{};
 
-  template <EnergySystem System>
-  minimize_result run(landscape<System>& l, const convergence& c) const {
-    constexpr int D = System::dimension;
+  template <EnergyLandscape L>
+  minimize_result run(L& l, const convergence& c) const {
+    constexpr int D = L::dimension;
     using namespace detail;
     minimize_result r = start_result(name, c);
     require_positive("CG max move fraction", parameters.max_move_fraction);
@@ -53,7 +54,7 @@ struct nonlinear_cg {
       }
       const double cap = max_move / max_norm(d);
       double alpha = cap;
-      if constexpr (landscape<System>::has_hessian) {
+      if constexpr (L::has_hessian) {
         l.hessian_vector(d, hd);
         alpha = capped_model_step(slope, dot(d, hd), cap);
       } else {

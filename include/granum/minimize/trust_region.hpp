@@ -26,6 +26,7 @@
 #include <cmath>
 #include <limits>
 
+#include "granum/concepts/landscape.hpp"
 #include "granum/concepts/minimizer.hpp"
 #include "granum/minimize/common.hpp"
 
@@ -141,9 +142,9 @@ struct trust_region {
   static constexpr requirement needs = requirement::hessian;
   trust_region_parameters parameters{};
 
-  template <HessianSystem System>
-  minimize_result run(landscape<System>& l, const convergence& c) const {
-    constexpr int D = System::dimension;
+  template <HessianLandscape L>
+  minimize_result run(L& l, const convergence& c) const {
+    constexpr int D = L::dimension;
     using namespace detail;
     minimize_result r = start_result(name, c);
     const auto& par = parameters;

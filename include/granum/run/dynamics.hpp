@@ -63,10 +63,13 @@ inline void check_resume(const run_state& state, std::size_t total) {
 }
 }  // namespace detail
 
-template <class St, ForceSystem System, class... Observers>
-requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>&&...)run_result
-    run_cycles(const dynamics<St>& protocol, System& sys, typename System::particles_type& p,
-               std::size_t cycles, run_state& state, Observers&&... observers) {
+/// A system, stepper or observer that does not model DynamicsSystem, Stepper or Observer is
+/// refused at compile time with a message naming what it misses.
+template <class St, class System, class Particles, class... Observers>
+run_result run_cycles(const dynamics<St>& protocol, System& sys, Particles& p, std::size_t cycles,
+                      run_state& state, Observers&&... observers) {
+  static_assert(detail::check_dynamics<St, System, Particles>() &&
+                (detail::check_observer<System, std::remove_cvref_t<Observers>>() && ...));
   protocol.validate();
   const std::size_t per_cycle = protocol.steps_per_cycle;
   const std::size_t total = detail::total_steps(per_cycle, cycles);
@@ -111,10 +114,10 @@ requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>
 }
 
 /// The same from the start, with a progress value of its own.
-template <class St, ForceSystem System, class... Observers>
-requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>&&...)run_result
-    run_cycles(const dynamics<St>& protocol, System& sys, typename System::particles_type& p,
-               std::size_t cycles, Observers&&... observers) {
+template <class St, class System, class Particles, class... Observers>
+requires(!std::same_as<std::remove_cvref_t<Observers>, run_state> && ...) run_result
+    run_cycles(const dynamics<St>& protocol, System& sys, Particles& p, std::size_t cycles,
+               Observers&&... observers) {
   run_state state;
   return run_cycles(protocol, sys, p, cycles, state, std::forward<Observers>(observers)...);
 }

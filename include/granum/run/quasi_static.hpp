@@ -40,11 +40,11 @@ struct quasi_static {
   bool stop_on_failure = false;  ///< end the run at the first step that does not converge
 };
 
-template <class Solver, ForceSystem System, class... Observers>
-requires(Observer<std::remove_cvref_t<Observers>, System>&&...) run_result
-    run_cycles(const quasi_static<Solver>& protocol, System& sys,
-               typename System::particles_type& p, std::size_t cycles, run_state& state,
-               Observers&&... observers) {
+template <class Solver, class System, class Particles, class... Observers>
+run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particles& p,
+                      std::size_t cycles, run_state& state, Observers&&... observers) {
+  static_assert(detail::check_force_system<System, Particles>() &&
+                (detail::check_observer<System, std::remove_cvref_t<Observers>>() && ...));
   const std::size_t per_cycle = protocol.strain_steps_per_cycle;
   if (per_cycle == 0)
     throw invalid_input("quasi-static runs need at least one strain step per cycle");
@@ -114,10 +114,10 @@ requires(Observer<std::remove_cvref_t<Observers>, System>&&...) run_result
 }
 
 /// The same from the start, with a progress value of its own.
-template <class Solver, ForceSystem System, class... Observers>
-requires(Observer<std::remove_cvref_t<Observers>, System>&&...) run_result
-    run_cycles(const quasi_static<Solver>& protocol, System& sys,
-               typename System::particles_type& p, std::size_t cycles, Observers&&... observers) {
+template <class Solver, class System, class Particles, class... Observers>
+requires(!std::same_as<std::remove_cvref_t<Observers>, run_state> && ...) run_result
+    run_cycles(const quasi_static<Solver>& protocol, System& sys, Particles& p, std::size_t cycles,
+               Observers&&... observers) {
   run_state state;
   return run_cycles(protocol, sys, p, cycles, state, std::forward<Observers>(observers)...);
 }
