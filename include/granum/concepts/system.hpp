@@ -13,7 +13,7 @@
 //   sys.potential_energy(p) = Σ_c φ(δ_c) exists; line searches and energy criteria need it.
 //
 // DynamicsSystem<Sys>: a ForceSystem that a stepper and the dynamics drivers (integrate_steps,
-// run::run_cycles(run::dynamics...)) run:
+// run_cycles(dynamics{...}, ...)) run:
 //   sys.prepare(p)                   checks p against the box, builds the search, computes F
 //   sys.close_step(dt)               books the energy flows of the step just taken (the ledger)
 //   sys.flows().excessive_overlap    whether the last evaluation saw an overlap of more than
