@@ -135,18 +135,27 @@ TEST_CASE("fcc: the affine (Born) moduli and the pressure = those of its bonds")
 }
 
 // Every sphere of a Bravais crystal is an inversion centre: Ξ = 0 and no relaxation lowers the
-// moduli, so the relaxed moduli must equal the affine ones. They do not yet: Ξ is zero only to
-// rounding, its translational part is not projected out before the conjugate-gradient solve of
-// H u = Ξ (H is singular along translations), the solve does not converge and B comes out
-// negative. The test is expected to fail until elastic_moduli/linear_conjugate_gradient project
-// the translations out; then should_fail must go.
-TEST_CASE("fcc: no relaxation, the relaxed moduli = the affine ones" * doctest::should_fail()) {
+// moduli, so the relaxed moduli equal the affine ones, which have closed forms for nearest-
+// neighbour springs (bond length d, overlap δ = 2r − d, one sphere per volume d³/√2):
+//   p = 2√2 k δ/d²,   B = ½ dp/dε_v = (√2 k/(3d)) (1 + 2δ/d),   G = ½ dτ/dγ = (√2 k/(4d²)) (r − 4δ),
+// and dp/dγ = dτ/dε_v = 0 by cubic symmetry. Ξ is zero only to rounding, and H is singular
+// along the translations: this guards the projection of the translations out of the solve.
+TEST_CASE("fcc: the relaxed moduli = the crystal's analytic moduli (translations projected out)") {
+  const double r = 5e-3, d = 9.9e-3, delta = 2 * r - d, k = testing::stiffness;
+  const double pressure = 2 * std::sqrt(2.0) * k * delta / (d * d);
+  const double bulk = std::sqrt(2.0) * k / (3 * d) * (1 + 2 * delta / d);
+  const double shear = std::sqrt(2.0) * k / (4 * d * d) * (r - 4 * delta);
   const fcc_moduli f = measure_fcc();
   const auto& m = f.measured;
   CHECK(m.converged);
-  CHECK(m.bulk_modulus_B == doctest::Approx(f.bulk).epsilon(1e-7));
-  CHECK(m.shear_modulus_G == doctest::Approx(f.shear).epsilon(1e-7));
-  CHECK(m.dpressure_dshear == doctest::Approx(0).scale(m.shear_modulus_G));  // cubic symmetry
+  CHECK(std::isfinite(m.relative_residual));
+  CHECK(m.pressure == doctest::Approx(pressure).epsilon(1e-10));
+  CHECK(f.bulk == doctest::Approx(bulk).epsilon(1e-7));  // the bond sum agrees with the forms
+  CHECK(f.shear == doctest::Approx(shear).epsilon(1e-7));
+  CHECK(m.bulk_modulus_B == doctest::Approx(bulk).epsilon(1e-9));
+  CHECK(m.shear_modulus_G == doctest::Approx(shear).epsilon(1e-9));
+  CHECK(m.dpressure_dshear == doctest::Approx(0).scale(m.shear_modulus_G));
+  CHECK(m.dtau_dvolumetric == doctest::Approx(0).scale(m.shear_modulus_G));
 }
 
 TEST_CASE("3D random packing: energy falls, and every minimiser finds the same basin") {

@@ -14,8 +14,13 @@
 // Per contact (f = φ'(δ), κ = φ''(δ), n, d; particle i gets +ξ, j gets −ξ):
 //   E_αβ += (κ d² + f d) n_α² n_β² − 2 δ_αβ f d n_α²,
 //   ξ_α  = n_α [(κ d + f) n_α n − 2 f ê_α].
-// H u_α = Ξ_α is solved by conjugate gradient (Ξ_α is orthogonal to the translations; rattlers
-// have Ξ = 0).
+// H u_α = Ξ_α is solved by conjugate gradient on the complement of the translations of the
+// particles in contact: Ξ_α is orthogonal to them only up to rounding, and H is singular along
+// them, so Ξ_α and every product H d are projected onto that complement (the mean over the
+// particles in contact subtracted; rattlers, whose rows of H and Ξ are zero, keep them zero).
+// Unprojected, the rounding residue along a translation never decays, CG piles it into u, and a
+// crystal whose Ξ vanishes by symmetry (every particle an inversion centre) came out with a
+// negative B.
 //
 // Moduli in SPEC §3/§5's convention, on the sheared pair of axes (x, y), for the model's
 //   δσ^h = 2B δε_v + ...,   δτ = 2G δγ + ...   (isotropic, S = 1):
@@ -28,8 +33,10 @@
 // modulus K and shear modulus μ (σ' = 2μ ε'), B = K/2 and G = μ/2.
 // The configuration must be at a minimum (minimise first); residual_force reports how far it is.
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <vector>
 
 #include "granum/concepts/system.hpp"
 #include "granum/core/vector.hpp"
@@ -99,7 +106,22 @@ elastic_moduli_result<System::dimension> elastic_moduli(
   out.deviatoric_stress = 0.5 * (out.stress(1, 1) - out.stress(0, 0));
   out.residual_force = l.mean_contact_force() > 0 ? l.max_force() / l.mean_contact_force() : 0.0;
 
-  // H v on the contacts of the evaluation, in the particles' current order
+  // the translations of the particles in contact: removed from Ξ and from every product
+  std::vector<char> in_contact(std::size_t(n), 0);
+  for (const auto& c : contacts) in_contact[c.i] = in_contact[c.j] = 1;
+  const double touching = double(std::count(in_contact.begin(), in_contact.end(), char(1)));
+  auto project = [&](field<D>& v) {
+    if (touching == 0) return;
+    vec<double, D> mean = vec<double, D>::Zero();
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (in_contact[std::size_t(i)]) mean += v.col(i);
+    mean /= touching;
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (in_contact[std::size_t(i)]) v.col(i) -= mean;
+  };
+  for (int a = 0; a < D; ++a) project(xi[a]);
+
+  // H v on the contacts of the evaluation, in the particles' current order, projected
   auto hvp = [&](const field<D>& v, field<D>& hv) {
     hv.setZero(D, n);
     for (const auto& c : contacts) {
@@ -109,6 +131,7 @@ elastic_moduli_result<System::dimension> elastic_moduli(
       hv.col(c.i) += t;
       hv.col(c.j) -= t;
     }
+    project(hv);
   };
   const std::size_t max_iterations =
       options.max_iterations ? options.max_iterations : std::size_t(10 * D * n);
