@@ -137,7 +137,8 @@ TEST_CASE("fcc: the affine (Born) moduli and the pressure = those of its bonds")
 // Every sphere of a Bravais crystal is an inversion centre: Ξ = 0 and no relaxation lowers the
 // moduli, so the relaxed moduli equal the affine ones, which have closed forms for nearest-
 // neighbour springs (bond length d, overlap δ = 2r − d, one sphere per volume d³/√2):
-//   p = 2√2 k δ/d²,   B = ½ dp/dε_v = (√2 k/(3d)) (1 + 2δ/d),   G = ½ dτ/dγ = (√2 k/(4d²)) (r − 4δ),
+//   p = 2√2 k δ/d²,   B = ½ dp/dε_v = (√2 k/(3d)) (1 + 2δ/d),   G = ½ dτ/dγ = (√2 k/(4d²)) (r −
+//   4δ),
 // and dp/dγ = dτ/dε_v = 0 by cubic symmetry. Ξ is zero only to rounding, and H is singular
 // along the translations: this guards the projection of the translations out of the solve.
 TEST_CASE("fcc: the relaxed moduli = the crystal's analytic moduli (translations projected out)") {

@@ -233,3 +233,28 @@ TEST_CASE("a minimiser that needs an energy is refused at run time by the solver
   CHECK_THROWS_AS(gm::minimize(sys, s.p, gm::fire2{}, gm::convergence::energy_change(1e-12)),
                   invalid_input);
 }
+
+TEST_CASE("minimize leaves the particles in the box: a relaxed packing is valid input elsewhere") {
+  // disk 0 sits just inside x = 0 and overlaps disk 1 on its right: relaxation pushes it across
+  // the boundary, and the relaxed packing must still lie in [0, L) for a new system to take it
+  const double r = 5e-3;
+  const vec<double, 2> lengths{10 * r, 10 * r};
+  for (const std::string name : {"fire2", "cg", "trust-region"}) {
+    particles<double, 2> p;
+    p.add_with_density(vec<double, 2>{1e-3 * r, 5 * r}, r, 20.0);
+    p.add_with_density(vec<double, 2>{1.9 * r, 5 * r}, r, 20.0);  // moves of 0.05 r: no rebuild
+    auto sys = make_system<2>(lengths);
+    const auto result =
+        gm::minimize(sys, p, gm::make_minimizer(name), gm::convergence::relative(1e-10));
+    CAPTURE(name);
+    CHECK(result.status != run_status::diverged);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      CHECK(sys.boundary().contains(p.positions()[i]));
+      // the pushed disk crossed x = 0 and was wrapped to the far side
+      if (p.ids()[i] == 0) CHECK(p.positions()[i][0] > 5 * r);
+    }
+    auto other = make_system<2>(lengths);
+    CHECK_NOTHROW(other.prepare(p));
+    CHECK(other.potential_energy(p) == doctest::Approx(sys.potential_energy(p)).scale(1e-30));
+  }
+}

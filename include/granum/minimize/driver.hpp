@@ -2,7 +2,11 @@
 // minimize(sys, p, solver, criteria): relaxes the particles to a minimum of the system's energy
 // at fixed box with a minimiser policy, and returns what it did (status, iterations, force and
 // Hessian-vector evaluations, residual, energy). Afterwards p holds the conservative forces of
-// the final state and zero velocities (statics), whatever the minimiser.
+// the final state and zero velocities (statics), whatever the minimiser, and its positions lie
+// in the box [0, L): a minimiser moves particles without wrapping them (as the dynamics do between
+// list rebuilds), so those that left the box are mapped back and the neighbour list is rebuilt
+// for them (which may reorder the particles; p.ids() keeps their identity). The relaxed packing
+// is then valid input for another system or a writer.
 //
 // A minimiser that needs more than the system offers is refused at compile time: trust_region
 // and gradient_descent need a HessianSystem (a law with stiffness(c)), nonlinear_cg and lbfgs an
@@ -27,6 +31,22 @@ constexpr bool uses_curvature() {
 }
 }  // namespace detail
 
+/// Maps the particles that left the box back into [0, L) and rebuilds the neighbour list for
+/// them (a no-op when all are inside).
+template <ForceSystem System>
+void wrap_into_box(System& sys, typename System::particles_type& p) {
+  if constexpr (requires { sys.update_neighbors(p); }) {
+    bool wrapped = false;
+    for (auto& x : p.positions()) {
+      if (!sys.boundary().contains(x)) {
+        x = sys.boundary().wrap(x);
+        wrapped = true;
+      }
+    }
+    if (wrapped) sys.update_neighbors(p);
+  }
+}
+
 template <class M, ForceSystem System>
 minimize_result minimize(System& sys, typename System::particles_type& p, const M& solver,
                          const convergence& criteria = {}) {
@@ -40,9 +60,13 @@ minimize_result minimize(System& sys, typename System::particles_type& p, const 
       "has no energy(c) = φ(δ) (it does not model ConservativeContactLaw); use fire or fire2");
   static_assert(Minimizer<M, System>, "granum::minimize: the solver does not model Minimizer");
   sys.prepare(p);
-  landscape<System> l(sys, p, detail::uses_curvature<M>());
-  minimize_result r = solver.run(l, criteria);
-  l.finish();
+  minimize_result r;
+  {
+    landscape<System> l(sys, p, detail::uses_curvature<M>());
+    r = solver.run(l, criteria);
+    l.finish();
+  }  // the landscape is gone: the list may reorder the particles again
+  wrap_into_box(sys, p);
   return r;
 }
 
