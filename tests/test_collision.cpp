@@ -147,3 +147,138 @@ TEST_CASE("velocity Verlet: first order or better with the dashpot") {
   CHECK(time_order > 0.9);
   CHECK(restitution_order > 0.9);
 }
+
+namespace {
+
+/// Four equal disks in a closed chain along x (spacing a < 2r, each touching its two
+/// neighbours): the mode in which neighbours move in opposition, x_i = x_i⁰ + (−1)^i u, obeys
+/// m ü = −4k u − 4γ_n u̇ exactly while the contacts stay closed, an oscillator of stiffness 4k,
+/// damping 4γ_n and mass m. Runs it from u = u0 at rest and returns u after each step (until
+/// |u| exceeds 1 % of r or `steps` steps).
+std::vector<double> chain_mode(double stiffness, double damping, double dt, std::size_t steps) {
+  const double r = 5e-3, a = 1.8 * r, u0 = 1e-6 * r;
+  particles<double, 2> p;
+  for (int i = 0; i < 4; ++i)
+    p.add_with_density(vec<double, 2>{(i + 0.5) * a + (i % 2 ? -u0 : u0), 10 * r}, r, rho);
+  granum::particle_system sys(contact::linear_spring_dashpot<double>(stiffness, damping),
+                              boundary::periodic_box<2>(vec<double, 2>{4 * a, 20 * r}),
+                              neighbor::all_pairs{});
+  std::vector<double> mode;
+  auto record = [&](const auto&, const auto& q, const step_info&) {
+    double u = 0;
+    for (std::size_t i = 0; i < 4; ++i) {
+      const double x = q.positions()[i][0], x0 = (double(q.ids()[i]) + 0.5) * a;
+      u += (q.ids()[i] % 2 ? -0.25 : 0.25) * (x - x0);
+    }
+    mode.push_back(u);
+    return std::abs(u) > 1e-2 * r ? observer_action::stop : observer_action::proceed;
+  };
+  const auto run = integrate_steps(velocity_verlet{}, sys, p, dt, steps, record);
+  CHECK(run.status != run_status::diverged);
+  return mode;
+}
+
+/// Least-squares trace and determinant of the 2×2 recurrence u_{n+1} = T u_n − Δ u_{n−1} that
+/// any two-variable linear step obeys (Cayley–Hamilton), from the first `count` samples.
+std::pair<double, double> recurrence(const std::vector<double>& u, std::size_t count) {
+  double s11 = 0, s12 = 0, s22 = 0, b1 = 0, b2 = 0;
+  for (std::size_t n = 1; n + 1 < std::min(count, u.size()); ++n) {
+    s11 += u[n] * u[n], s12 -= u[n] * u[n - 1], s22 += u[n - 1] * u[n - 1];
+    b1 += u[n] * u[n + 1], b2 -= u[n - 1] * u[n + 1];
+  }
+  const double det = s11 * s22 - s12 * s12;
+  return {(b1 * s22 - b2 * s12) / det, (s11 * b2 - s12 * b1) / det};
+}
+
+}  // namespace
+
+TEST_CASE("velocity Verlet with a dashpot: stable below (2/ω₀)(sqrt(1+ζ²) − ζ), diverging above") {
+  const double m = rho * ball_volume<2>(5e-3);
+  for (double zeta : {0.0, 0.2, 1.0, 3.0}) {
+    // the chain's mode: stiffness 4k, damping 4γ_n, mass m; ζ = 4γ_n/(2 sqrt(4k m))
+    const double damping = zeta * std::sqrt(k * m);
+    const double limit = contact::stability_limit(4 * k, 4 * damping, m);
+    CHECK(limit == doctest::Approx(2 / std::sqrt(4 * k / m) * (std::sqrt(1 + zeta * zeta) - zeta))
+                       .epsilon(1e-14));
+    for (double factor : {0.99, 1.01}) {
+      const double dt = factor * limit;
+      const double s = std::sqrt(4 * k / m) * dt, two_zeta_s = 4 * damping * dt / m;
+      const auto u = chain_mode(k, damping, dt, 3000);
+      const auto [trace, determinant] = recurrence(u, 120);
+      const double rho_step = contact::step_amplification(4 * k, 4 * damping, m, dt);
+      double peak = 0;
+      for (double x : u) peak = std::max(peak, std::abs(x));
+      const double growth = std::abs(u.back() / u[u.size() / 2]);
+      MESSAGE("ζ = " << zeta << ", Δt = " << factor << " × limit: trace " << trace << " (step "
+                     << 2 - s * s - two_zeta_s << "), determinant " << determinant << " (step "
+                     << 1 - two_zeta_s << "), spectral radius " << rho_step << ", " << u.size()
+                     << " steps, peak |u|/u0 " << peak / std::abs(u.front()));
+      // the run's step matrix is the derivation's M (dashpot at the half-step velocity)
+      CHECK(trace == doctest::Approx(2 - s * s - two_zeta_s).epsilon(1e-6));
+      CHECK(determinant == doctest::Approx(1 - two_zeta_s).scale(1).epsilon(1e-6));
+      if (factor < 1) {
+        CHECK(rho_step <= 1 + 1e-12);
+        CHECK(u.size() == 3001);  // step 0 and 3000 steps: never left the linear range
+        CHECK(peak < 20 * std::abs(u.front()));
+      } else {
+        CHECK(rho_step > 1);
+        CHECK(std::abs(u.back()) > 1e3 * std::abs(u.front()));  // grew until stopped
+        // |u| grows by the spectral radius per step (the dominant eigenvalue is real, < −1)
+        const double measured = std::pow(growth, 1.0 / double(u.size() - 1 - u.size() / 2));
+        CHECK(measured == doctest::Approx(rho_step).epsilon(1e-3));
+      }
+    }
+  }
+}
+
+TEST_CASE("the time-step check refuses a step just above the damped pair limit") {
+  const double m = rho * ball_volume<2>(r_small), mstar = contact::reduced_mass(m, m);
+  const double damping = std::sqrt(k * mstar);  // ζ = 0.5: the limit is 0.618 × 2/ω₀
+  const double limit = contact::stability_limit(k, damping, mstar);
+  CHECK(limit / contact::stability_limit(k, mstar) == doctest::Approx(std::sqrt(1.25) - 0.5));
+  particles<double, 2> p;
+  p.add_with_density({0.1, 0.1}, r_small, rho);
+  p.add_with_density({0.2, 0.1}, r_small, rho);
+  const contact::linear_spring_dashpot<double> law(k, damping);
+  CHECK_THROWS_WITH_AS(check_time_step(law, p, 1.001 * limit), doctest::Contains("ζ = "),
+                       invalid_input);
+  CHECK_NOTHROW(check_time_step(law, p, 0.999 * limit));
+}
+
+TEST_CASE("Hertz: a step above the limit at the expected overlap warns, and the guard stops it") {
+  // the closed chain of four disks (see chain_mode) with Hertz contacts at overlap δ0 = 0.1 r:
+  // linearised, the opposed mode is an oscillator of stiffness 4κ(δ0), κ = (3/2) k_H δ0^{1/2}
+  const double r = 5e-3, overlap = 0.1 * r, a = 2 * r - overlap, hertz_k = 1e7;
+  const double m = rho * ball_volume<2>(r);
+  const double kappa = 1.5 * hertz_k * std::sqrt(overlap);
+  const double mode_limit = contact::stability_limit(4 * kappa, 0.0, m);
+  CHECK(contact::hertz_stability_limit(hertz_k, 0.0, m, overlap) ==
+        doctest::Approx(contact::stability_limit(kappa, 0.0, m)));
+  // the collision overlap: ½ m* v² = (2/5) k_H δ^{5/2}
+  const double delta = contact::hertz_collision_overlap(hertz_k, 0.5 * m, 0.3);
+  CHECK(0.4 * hertz_k * std::pow(delta, 2.5) == doctest::Approx(0.5 * 0.5 * m * 0.09));
+  for (double factor : {0.5, 3.0}) {
+    particles<double, 2> p;
+    for (int i = 0; i < 4; ++i)
+      p.add_with_density(vec<double, 2>{(i + 0.5) * a + (i % 2 ? -1e-3 : 1e-3) * r, 10 * r}, r,
+                         rho);
+    granum::particle_system sys(contact::hertz<double>(hertz_k, 0.0),
+                                boundary::periodic_box<2>(vec<double, 2>{4 * a, 20 * r}),
+                                neighbor::all_pairs{});
+    const auto run = integrate_steps(velocity_verlet{}, sys, p, factor * mode_limit, 20000);
+    const std::string warning = run.warnings.empty() ? "none" : run.warnings[0];
+    MESSAGE("Hertz chain at " << factor << " × its linearised limit: "
+                              << std::string(to_string(run.status)) << " after " << run.steps
+                              << " steps; " << run.message << "; warning: " << warning);
+    if (factor < 1) {
+      CHECK(run.ok());
+      CHECK(run.steps == 20000);
+      CHECK(run.warnings.empty());
+    } else {
+      REQUIRE(run.warnings.size() == 1);
+      CHECK(run.warnings[0].find("stability limit") != std::string::npos);
+      CHECK(run.status == run_status::diverged);
+      CHECK(run.message.find(detail::concat("at step ", run.steps)) != std::string::npos);
+    }
+  }
+}

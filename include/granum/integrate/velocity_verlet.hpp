@@ -4,7 +4,8 @@
 //   v ← v + Δt/2 F/m;  x ← x + Δt v;  box → t + Δt;  F ← F(x, v);  v ← v + Δt/2 F/m.
 // One force evaluation per step. Globally second order in Δt for conservative forces; with a
 // dashpot the force sees the half-step velocity and the scheme is first order in Δt (SPEC §1).
-// Stable on a linear contact for ω₀ Δt < 2.
+// The dashpot and background friction see v_{n+1/2}, so on a linear spring-dashpot contact the
+// step is stable for Δt < (2/ω₀)(sqrt(1 + ζ²) − ζ) (docs/time_step.md).
 //
 // With a system whose calls are collective (particle_system), the whole step is one parallel
 // region: kick and drift, box move and neighbour check, forces, kick, each shared out in the
