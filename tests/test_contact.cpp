@@ -1,4 +1,5 @@
-// Contact laws: the force is the derivative of the energy, the stiffness that of the force.
+// Contact laws: the force is the derivative of the energy, the stiffness that of the force; the
+// fabric, anisotropy, coordination and rattlers of small known configurations.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -70,4 +71,125 @@ TEST_CASE("undamped<Law> is the law without its dashpot, at compile time") {
   CHECK(spring.energy(c) == 0.5 * 1e4 * 1e-8);
   const contact::undamped<contact::hertz<double>> hertz(contact::hertz<double>(1e9, 5.0));
   CHECK(hertz.normal_force(c) == hertz.elastic_force(c));
+}
+
+// Fabric F = (1/N) Σ_i Σ_{c∈i} n_c ⊗ n_c, anisotropy (F_yy − F_xx)/tr F, coordination 2N_c/N and
+// the rattlers (fewer than D + 1 contacts, removed iteratively), against hand counts.
+namespace {
+
+constexpr double fabric_radius = 5e-3;
+
+observe::fabric_measure<2> fabric_of(const particles<double, 2>& p, const vec<double, 2>& box) {
+  auto q = p;
+  granum::particle_system sys(contact::linear_spring_dashpot<double>(1e4, 0.0),
+                              boundary::periodic_box<2>(box), neighbor::all_pairs{});
+  sys.prepare(q);
+  return observe::fabric(sys, q);
+}
+
+/// A triangular lattice stretched along x: bonds (a_x, 0) and (a_x/2, ±h), all six touching
+/// (|bond| < 2r), the second neighbours (0, 2h) apart; nx × ny disks (ny even) in a periodic box.
+particles<double, 2> stretched_triangular(int nx, int ny, double ax, double h) {
+  particles<double, 2> p;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      p.add_with_density(vec<double, 2>{(i + 0.5 * (j % 2) + 0.25) * ax, (j + 0.5) * h},
+                         fabric_radius, 20.0);
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("fabric: three disks in a triangle, an open chain, and iterated rattlers") {
+  const double r = fabric_radius, a = 1.9 * r;
+  const vec<double, 2> box{40 * r, 40 * r}, c{20 * r, 20 * r};
+  {
+    // equilateral triangle: normals at 0°, 60°, 120°; Σ n⊗n = (3/2) I over the 3 contacts,
+    // F = 2 (3/2) I / 3 = I; every disk has 2 < 3 contacts: all rattlers
+    particles<double, 2> p;
+    p.add_with_density(c, r, 20.0);
+    p.add_with_density(c + vec<double, 2>{a, 0}, r, 20.0);
+    p.add_with_density(c + vec<double, 2>{a / 2, a * std::sqrt(3.0) / 2}, r, 20.0);
+    const auto f = fabric_of(p, box);
+    CHECK(f.contacts == 3);
+    CHECK(f.tensor(0, 0) == doctest::Approx(1.0));
+    CHECK(f.tensor(1, 1) == doctest::Approx(1.0));
+    CHECK(f.tensor(0, 1) == doctest::Approx(0.0).scale(1));
+    CHECK(f.anisotropy == doctest::Approx(0.0).scale(1));
+    CHECK(f.coordination == doctest::Approx(2.0));
+    CHECK(f.rattlers == 3);
+    CHECK(f.coordination_without_rattlers == 0.0);
+
+    // a fourth disk touching only the first: in the first pass the first keeps 3 contacts and
+    // the others fall; in the second the first has none left. All four are rattlers.
+    p.add_with_density(c - vec<double, 2>{a, 0}, r, 20.0);
+    const auto g = fabric_of(p, box);
+    CHECK(g.contacts == 4);
+    // one more contact along x: Σ n⊗n = (3/2) I + e_x e_x, F = 2 Σ/4
+    CHECK(g.tensor(0, 0) == doctest::Approx(2 * 2.5 / 4));
+    CHECK(g.tensor(1, 1) == doctest::Approx(2 * 1.5 / 4));
+    CHECK(g.anisotropy == doctest::Approx((0.75 - 1.25) / 2.0));
+    CHECK(g.coordination == doctest::Approx(2.0));
+    CHECK(g.rattlers == 4);
+  }
+  {
+    // open chain of three along x: two contacts along e_x, F_xx = 2·2/3, anisotropy −1
+    particles<double, 2> p;
+    for (int i = 0; i < 3; ++i) p.add_with_density(c + vec<double, 2>{i * a, 0}, r, 20.0);
+    const auto f = fabric_of(p, box);
+    CHECK(f.contacts == 2);
+    CHECK(f.tensor(0, 0) == doctest::Approx(4.0 / 3));
+    CHECK(f.tensor(1, 1) == doctest::Approx(0.0).scale(1));
+    CHECK(f.anisotropy == doctest::Approx(-1.0));
+    CHECK(f.coordination == doctest::Approx(4.0 / 3));
+    CHECK(f.rattlers == 3);
+  }
+}
+
+TEST_CASE("fabric: a stretched triangular crystal, with a vacancy and a rattler in it") {
+  // bond angle θ to x: per disk Σ n⊗n = diag(2 + 4cos²θ, 4 sin²θ), tr = 6 = coordination
+  const double r = fabric_radius, ax = 1.9 * r, bond = 1.7 * r;
+  const double h = std::sqrt(bond * bond - 0.25 * ax * ax), c2 = 0.25 * ax * ax / (bond * bond);
+  const int nx = 6, ny = 6, n = nx * ny;
+  const vec<double, 2> box{nx * ax, ny * h};
+  auto p = stretched_triangular(nx, ny, ax, h);
+  const auto f = fabric_of(p, box);
+  CHECK(f.contacts == 3 * std::size_t(n));
+  CHECK(f.tensor(0, 0) == doctest::Approx(2 + 4 * c2));
+  CHECK(f.tensor(1, 1) == doctest::Approx(4 * (1 - c2)));
+  CHECK(f.tensor(0, 1) == doctest::Approx(0.0).scale(1));
+  CHECK(f.anisotropy == doctest::Approx((4 * (1 - c2) - 2 - 4 * c2) / 6));
+  CHECK(f.coordination == doctest::Approx(6.0));
+  CHECK(f.rattlers == 0);
+  CHECK(f.coordination_without_rattlers == doctest::Approx(6.0));
+
+  // a vacancy: its six contacts (two per bond direction) go; a small disk in it touching nobody
+  // is a rattler; its neighbours keep five contacts each
+  const std::size_t hole = std::size_t(2 * nx + 2);
+  const vec<double, 2> centre = p.positions()[hole];
+  particles<double, 2> q;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (i != hole) q.add_with_density(p.positions()[i], r, 20.0);
+  q.add_with_density(centre, 0.45 * r, 20.0);  // 1.45 r from touching, 1.7 r away
+  const auto g = fabric_of(q, box);
+  const double contacts = 3.0 * n - 6;
+  CHECK(g.contacts == std::size_t(contacts));
+  // the crystal's Σ_c n⊗n = (n/2) diag(2 + 4c², 4s²) loses two bonds of each direction
+  CHECK(g.tensor(0, 0) == doctest::Approx(2 * ((n - 2) / 2.0) * (2 + 4 * c2) / n));
+  CHECK(g.tensor(1, 1) == doctest::Approx(2 * ((n - 2) / 2.0) * 4 * (1 - c2) / n));
+  CHECK(g.coordination == doctest::Approx(2 * contacts / n));
+  CHECK(g.rattlers == 1);
+  CHECK(g.coordination_without_rattlers == doctest::Approx(2 * contacts / (n - 1)));
+
+  // the small disk moved to touch one neighbour (along +x): one more contact, still a rattler
+  particles<double, 2> s = q;
+  // 1.9r − 0.53r = 1.37r < 1.45r from the +x neighbour, 1.47r > 1.45r from the two beside it
+  s.positions().back()[0] += 0.53 * r;
+  const auto k = fabric_of(s, box);
+  CHECK(k.contacts == std::size_t(contacts) + 1);
+  CHECK(k.tensor(0, 0) == doctest::Approx(g.tensor(0, 0) + 2.0 / n));
+  CHECK(k.tensor(1, 1) == doctest::Approx(g.tensor(1, 1)));
+  CHECK(k.coordination == doctest::Approx(2 * (contacts + 1) / n));
+  CHECK(k.rattlers == 1);
+  CHECK(k.coordination_without_rattlers == doctest::Approx(2 * contacts / (n - 1)));
 }
