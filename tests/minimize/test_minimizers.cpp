@@ -258,3 +258,142 @@ TEST_CASE("minimize leaves the particles in the box: a relaxed packing is valid 
     CHECK(other.potential_energy(p) == doctest::Approx(sys.potential_energy(p)).scale(1e-30));
   }
 }
+
+// Degenerate problems: every solver converges or ends with a named status and a message, and
+// never returns a non-finite state.
+namespace {
+
+const std::vector<std::string> every_solver = {"gradient-descent", "cg", "lbfgs", "fire", "fire2",
+                                               "trust-region"};
+
+template <class S>
+void check_finite(const particles<S, 2>& p, const gm::minimize_result& r) {
+  CHECK(r.status != run_status::diverged);
+  CHECK((r.converged() || !r.message.empty()));
+  CHECK(std::isfinite(r.energy));
+  CHECK(std::isfinite(r.max_force));
+  for (const auto& x : p.positions()) CHECK(x.allFinite());
+}
+
+}  // namespace
+
+TEST_CASE("below jamming: every minimiser reaches E = 0 to round-off or names why it stopped") {
+  // polydisperse disks at φ = 0.6, far below jamming: the minimum is E = 0; descent methods
+  // approach it by shrinking overlaps, with max|F|/f̄ of order one, until the overlaps are at
+  // the resolution of the positions (converged as unjammed)
+  const auto s = testing::random_disks<2>(100, 0.6, 47);
+  for (const auto& name : every_solver) {
+    if (name == "lbfgs" && !gm::lbfgs_available) continue;
+    auto p = s.p;
+    auto sys = make_system<2>(s.lengths);
+    sys.prepare(p);
+    const double start = sys.potential_energy(p);
+    gm::convergence c = gm::convergence::relative(1e-10);
+    c.max_iterations = 100000;
+    const auto r = gm::minimize(sys, p, gm::make_minimizer(name), c);
+    MESSAGE(name << ": " << std::string(to_string(r.status)) << " in " << r.iterations
+                 << " iterations, E " << start << " -> " << r.energy << " J, " << r.contacts
+                 << " contacts; " << r.message);
+    CAPTURE(name);
+    check_finite(p, r);
+    CHECK(r.energy >= 0);
+    CHECK(r.energy <= 1e-20 * start);
+    if (name != "trust-region") CHECK(r.converged());  // its radius collapses at round-off
+  }
+}
+
+TEST_CASE("no contacts at all: every minimiser converges at once") {
+  // a 5 × 4 square lattice of disks at spacing 3r: E = 0 and F = 0 identically (every
+  // displacement small enough is a zero mode)
+  const double r = 5e-3;
+  particles<double, 2> p0;
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 4; ++j)
+      p0.add_with_density(vec<double, 2>{(i + 0.5) * 3 * r, (j + 0.5) * 3 * r}, r, 20.0);
+  const vec<double, 2> lengths{15 * r, 12 * r};
+  for (const auto& name : every_solver) {
+    if (name == "lbfgs" && !gm::lbfgs_available) continue;
+    auto p = p0;
+    auto sys = make_system<2>(lengths);
+    const auto res =
+        gm::minimize(sys, p, gm::make_minimizer(name), gm::convergence::relative(1e-10));
+    CAPTURE(name);
+    check_finite(p, res);
+    CHECK(res.converged());
+    CHECK(res.iterations == 0);
+    CHECK(res.energy == 0);
+    CHECK(res.residual == 0);
+    CHECK(res.contacts == 0);
+  }
+}
+
+TEST_CASE("a crystal with a vacancy and a rattler in it: one minimum for every minimiser") {
+  // exact zero modes: the crystal's two translations and the rattler's own two
+  const double r = 5e-3, a = 9.9e-3;
+  auto s = testing::triangular_crystal(8, 8, r, a);
+  particles<double, 2> p0;
+  const std::size_t hole = 27;
+  for (std::size_t i = 0; i < s.p.size(); ++i)
+    if (i != hole) p0.add_with_density(s.p.positions()[i], r, 20.0);
+  const vec<double, 2> centre = s.p.positions()[hole];
+  p0.add_with_density(centre, 0.5 * r, 20.0);  // 0.5r + r < a: touches nobody
+  testing::jitter<2>(p0, s.lengths, 0.05 * (2 * r - a), 59);
+  p0.positions().back() = centre;
+  double first = -1;
+  for (const auto& name : every_solver) {
+    if (name == "lbfgs" && !gm::lbfgs_available) continue;
+    auto p = p0;
+    auto sys = make_system<2>(s.lengths);
+    gm::convergence c = gm::convergence::relative(1e-10);
+    c.max_iterations = 200000;
+    const auto res = gm::minimize(sys, p, gm::make_minimizer(name), c);
+    MESSAGE(name << ": " << std::string(to_string(res.status)) << " in " << res.iterations
+                 << " iterations, E = " << res.energy << " J; " << res.message);
+    CAPTURE(name);
+    check_finite(p, res);
+    REQUIRE(res.converged());
+    CHECK(res.message.empty());
+    const observe::fabric_measure<2> f = observe::fabric(sys, p);
+    CHECK(f.rattlers == 1);
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (p.ids()[i] == std::int64_t(p.size() - 1)) CHECK(p.positions()[i] == centre);
+    if (first < 0) first = res.energy;
+    CHECK(res.energy == doctest::Approx(first).epsilon(1e-8));
+  }
+}
+
+TEST_CASE("float forces: the minimisers reach a relative residual of 1e-5 on a crystal, CG 2e-4") {
+  // positions stay double; forces and the law are float, whose sums carry noise of order
+  // 1e-7 f̄ √z: 1e-5 is in reach and the energy is the crystal's to float accuracy, except for
+  // CG, whose steps stall near 1e-4 (docs/minimize.md): it must end not converged, with its
+  // message, at max_iterations
+  const double r = 5e-3, a = 9.9e-3, overlap = 2 * r - a;
+  const auto s = testing::triangular_crystal(8, 8, r, a);
+  const double expected = 3.0 * double(s.p.size()) * 0.5 * testing::stiffness * overlap * overlap;
+  for (const auto& name : every_solver) {
+    if (name == "lbfgs" && !gm::lbfgs_available) continue;
+    particles<float, 2> p;
+    for (std::size_t i = 0; i < s.p.size(); ++i)
+      p.add_with_density(s.p.positions()[i], float(r), 20.0f);
+    auto q = s.p;
+    testing::jitter<2>(q, s.lengths, 0.3 * overlap, 61);
+    for (std::size_t i = 0; i < p.size(); ++i) p.positions()[i] = q.positions()[i];
+    granum::particle_system sys(
+        contact::linear_spring_dashpot<float>(float(testing::stiffness), 0.0f),
+        boundary::periodic_box<2>(s.lengths), neighbor::verlet_list<2>{});
+    gm::convergence c = gm::convergence::relative(1e-5);
+    c.max_iterations = 20000;
+    const auto res = gm::minimize(sys, p, gm::make_minimizer(name), c);
+    MESSAGE(name << " (float): " << std::string(to_string(res.status)) << " in " << res.iterations
+                 << " iterations, residual " << res.residual << ", E " << res.energy
+                 << " J (crystal " << expected << "); " << res.message);
+    CAPTURE(name);
+    check_finite(p, res);
+    if (name == "cg") {
+      CHECK(res.residual <= 2e-4);
+    } else {
+      CHECK(res.converged());
+    }
+    CHECK(res.energy == doctest::Approx(expected).epsilon(1e-5));
+  }
+}

@@ -41,7 +41,19 @@ double energy_change(const Landscape& l, const field<D>& s, double alpha) {
   return -0.5 * alpha * ((l.previous_state().force + l.force()).array() * s.array()).sum();
 }
 
-/// Fills the residual and the state of l into r; true when the criterion holds.
+/// Whether every contact left is an overlap the positions cannot resolve: δ = r_i + r_j − d
+/// carries an error ε_mach (r_i + r_j), and below roundoff_factor times that a contact is
+/// indistinguishable from touching. A packing below jamming relaxes towards E = 0 by shrinking
+/// its overlaps, and its force ratio max|F|/f̄ stays of order one however small they get, so the
+/// relative criterion alone would never hold; this state is its minimum.
+template <class Landscape>
+bool unjammed(const Landscape& l) {
+  return l.state().contacts > 0 &&
+         l.state().max_relative_overlap <= roundoff_factor * std::numeric_limits<double>::epsilon();
+}
+
+/// Fills the residual and the state of l into r; true when the criterion holds (for the relative
+/// criterion also when the packing is unjammed, said in r.message).
 template <class Landscape>
 bool converged(const Landscape& l, const convergence& c, double previous_energy,
                minimize_result& r) {
@@ -50,8 +62,17 @@ bool converged(const Landscape& l, const convergence& c, double previous_energy,
   r.energy = l.energy();
   r.contacts = l.state().contacts;
   r.residual = c.residual(r.max_force, r.mean_contact_force, r.energy, previous_energy);
+  r.message.clear();
   if (!std::isfinite(r.max_force)) return false;
-  return r.residual <= c.tolerance;
+  if (r.residual <= c.tolerance) return true;
+  if (c.test == criterion::relative_force && unjammed(l)) {
+    r.message = granum::detail::concat(
+        "unjammed: the ", r.contacts, " contacts left overlap by at most ",
+        l.state().max_relative_overlap,
+        " of their contact distance, the resolution of the positions (E = 0 to round-off)");
+    return true;
+  }
+  return false;
 }
 
 template <class Landscape>
@@ -67,7 +88,8 @@ template <class Landscape>
 bool converged_and_closed(const Landscape& l, const convergence& c, double previous_energy,
                           minimize_result& r) {
   if (!converged(l, c, previous_energy, r)) return false;
-  close(r, l, run_status::converged);
+  std::string message = std::move(r.message);
+  close(r, l, run_status::converged, std::move(message));
   return true;
 }
 

@@ -62,6 +62,7 @@ struct landscape_state {
   double force_norm = 0;  ///< |F|₂ over all components
   double mean_contact_force = 0;
   double virial = 0;  ///< Σ_c f_c d_c, the scale of the round-off in E (δ = r_i + r_j − d cancels)
+  double max_relative_overlap = 0;  ///< max_c δ_c/(r_i + r_j)
   std::size_t contacts = 0;
   std::vector<contact_curvature<D>> curvature;  ///< kept when the landscape keeps curvature
 };
@@ -127,7 +128,7 @@ class landscape {
     auto& st = state_[active_];
     field_type& out = st.force;
     out.setZero(dimension, Eigen::Index(size()));
-    double energy = 0, compensation = 0, force_sum = 0, virial = 0;
+    double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
     std::size_t contacts = 0;
     const bool keep = keep_curvature_;
     if (keep) st.curvature.clear();
@@ -142,6 +143,7 @@ class landscape {
       }
       force_sum += f;
       virial += f * g.distance;
+      relative_overlap = std::max(relative_overlap, g.overlap / (g.overlap + g.distance));
       ++contacts;
       if constexpr (has_energy) {
         // Neumaier's compensated sum: energy changes near convergence are ~1e-16 E
@@ -162,6 +164,7 @@ class landscape {
     st.energy = has_energy ? energy + compensation : std::numeric_limits<double>::quiet_NaN();
     st.contacts = contacts;
     st.virial = virial;
+    st.max_relative_overlap = relative_overlap;
     st.mean_contact_force = contacts ? force_sum / double(contacts) : 0.0;
     st.max_force = size() ? std::sqrt(st.force.colwise().squaredNorm().maxCoeff()) : 0.0;
     st.force_norm = st.force.norm();

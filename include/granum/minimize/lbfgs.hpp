@@ -102,7 +102,8 @@ struct lbfgs {
         iterations += std::size_t(solver.minimize(objective, y, fx));
       } catch (const done&) {
         r.iterations = l.force_evaluations();
-        close(r, l, run_status::converged);
+        std::string message = std::move(r.message);
+        close(r, l, run_status::converged, std::move(message));
         return r;
       } catch (const std::exception& e) {
         last_failure = e.what();
