@@ -29,35 +29,48 @@ double crossing(double t0, double dt, double d0, double d1, double d2) {
   return t0 + s * dt;
 }
 
+/// A head-on collision of two equal disks (spheres) at relative speed 2 × 0.05 m/s, from touching:
+/// the overlap after every step, until it turns negative (separated) or max_steps.
+template <int D>
+struct head_on {
+  std::vector<double> overlap{0.0};
+  double relative_speed_after = 0;
+  static constexpr double speed = 0.05;
+
+  head_on(double radius, double stiffness, double damping, double dt, std::size_t max_steps) {
+    particles<double, D> p;
+    vec<double, D> x0 = vec<double, D>::Constant(0.5), x1 = x0;
+    // start exactly at contact so that the entry crossing is t = 0
+    x1[0] += 2 * radius;
+    vec<double, D> v0 = vec<double, D>::Zero(), v1 = v0;
+    v0[0] = speed;
+    v1[0] = -speed;
+    p.add_with_density(x0, radius, 20.0, v0);
+    p.add_with_density(x1, radius, 20.0, v1);
+    granum::particle_system sys(contact::linear_spring_dashpot<double>(stiffness, damping),
+                                boundary::periodic_box<D>(vec<double, D>::Ones()),
+                                neighbor::all_pairs{});
+    auto record = [&](const auto&, const auto& q, const step_info& s) {
+      if (s.step == 0) return observer_action::proceed;
+      const double d = (q.positions()[1] - q.positions()[0]).norm();
+      overlap.push_back(2 * radius - d);
+      return overlap.back() < 0 && overlap.size() > 3 ? observer_action::stop
+                                                      : observer_action::proceed;
+    };
+    const auto result = integrate_steps(velocity_verlet{}, sys, p, dt, max_steps, record);
+    CHECK(result.status != run_status::diverged);
+    relative_speed_after = p.velocities()[1][0] - p.velocities()[0][0];
+  }
+};
+
 template <int D>
 collision_measure collide(double radius, double stiffness, double damping, double dt) {
-  particles<double, D> p;
-  const double speed = 0.05;
-  vec<double, D> x0 = vec<double, D>::Constant(0.5), x1 = x0;
-  // start exactly at contact so that the entry crossing is t = 0
-  x1[0] += 2 * radius;
-  vec<double, D> v0 = vec<double, D>::Zero(), v1 = v0;
-  v0[0] = speed;
-  v1[0] = -speed;
-  p.add_with_density(x0, radius, 20.0, v0);
-  p.add_with_density(x1, radius, 20.0, v1);
-  granum::particle_system sys(contact::linear_spring_dashpot<double>(stiffness, damping),
-                              boundary::periodic_box<D>(vec<double, D>::Ones()),
-                              neighbor::all_pairs{});
-  std::vector<double> overlap{0.0};
-  auto record = [&](const auto&, const auto& q, const step_info& s) {
-    if (s.step == 0) return observer_action::proceed;
-    const double d = (q.positions()[1] - q.positions()[0]).norm();
-    overlap.push_back(2 * radius - d);
-    return overlap.back() < 0 && overlap.size() > 3 ? observer_action::stop
-                                                    : observer_action::proceed;
-  };
-  auto result = integrate_steps(velocity_verlet{}, sys, p, dt, 1'000'000, record);
-  REQUIRE(result.status == run_status::stopped);
+  const head_on<D> run(radius, stiffness, damping, dt, 1'000'000);
+  const auto& overlap = run.overlap;
+  REQUIRE(overlap.back() < 0);
   const std::size_t k = overlap.size() - 1;  // first sample with δ < 0
   const double t_out = crossing(double(k - 2) * dt, dt, overlap[k - 2], overlap[k - 1], overlap[k]);
-  const double relative = p.velocities()[1][0] - p.velocities()[0][0];
-  return {t_out, relative / (2 * speed)};
+  return {t_out, run.relative_speed_after / (2 * head_on<D>::speed)};
 }
 
 double slope(const std::vector<double>& h, const std::vector<double>& e) {
@@ -281,4 +294,64 @@ TEST_CASE("Hertz: a step above the limit at the expected overlap warns, and the 
       CHECK(run.message.find(detail::concat("at step ", run.steps)) != std::string::npos);
     }
   }
+}
+
+TEST_CASE("stiffness over six orders of magnitude at the recommended step: t_c, r within 1 %") {
+  const double m = rho * ball_volume<2>(r_small), mstar = contact::reduced_mass(m, m);
+  for (double stiffness : {1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8}) {
+    // a dashpot of fixed restitution 0.8 (ζ = 0.071) over six orders, and the seed's dashpot
+    // from k = 1e3 (ζ from 0.22 to 7e-4 at 1e8). At k = 1e2 the seed's dashpot has ζ = 0.71,
+    // r = 0.043, and the dashpot's first-order error at t_c/50 makes r 24 % low
+    // (docs/time_step.md): not a case t_c/50 resolves to 1 %.
+    std::vector<double> dampings{contact::parameters_from_collision(
+                                     contact::collision_time(stiffness, 0.0, mstar), 0.8, mstar)
+                                     .damping};
+    if (stiffness >= 1e3) dampings.push_back(gamma_n);
+    for (double damping : dampings) {
+      const double tc = contact::collision_time(stiffness, damping, mstar);
+      const double r = contact::restitution(stiffness, damping, mstar);
+      const double dt = contact::recommended_time_step(stiffness, damping, mstar);
+      CHECK(dt < contact::stability_limit(stiffness, damping, mstar));
+      const auto c = collide<2>(r_small, stiffness, damping, dt);
+      INFO("k = " << stiffness << " N/m, γ_n = " << damping << " N s/m: t_c " << c.contact_time
+                  << " vs " << tc << ", r " << c.restitution << " vs " << r);
+      CHECK(std::abs(c.contact_time / tc - 1) < 0.01);
+      CHECK(std::abs(c.restitution / r - 1) < 0.01);
+    }
+  }
+}
+
+TEST_CASE("an overdamped contact: the overlap follows the analytic overdamped solution") {
+  // m* δ̈ = −k δ − γ_n δ̇ with δ(0) = 0, δ̇(0) = v₀ and ζ > 1: the roots λ± = ω₀(−ζ ± sqrt(ζ² − 1))
+  // give δ(t) = v₀ (e^{λ+ t} − e^{λ− t})/(λ+ − λ−) > 0 for all t > 0 (the disks never separate:
+  // the law is not clipped, so the dashpot pulls them together as δ → 0)
+  const double m = rho * ball_volume<2>(r_small), mstar = contact::reduced_mass(m, m);
+  const double zeta = 3.0, w0 = std::sqrt(k / mstar), damping = 2 * zeta * std::sqrt(k * mstar);
+  const double root = std::sqrt(zeta * zeta - 1), fast = w0 * (-zeta - root),
+               slow = w0 * (-zeta + root);
+  const double v0 = 2 * head_on<2>::speed;
+  auto exact = [&](double t) {
+    return v0 * (std::exp(slow * t) - std::exp(fast * t)) / (slow - fast);
+  };
+  const double horizon = 3.0 / -slow;  // three slow time constants
+  std::vector<double> steps, errors;
+  for (double per_fast : {100.0, 200.0, 400.0}) {
+    const double dt = 1.0 / (-fast * per_fast);
+    const head_on<2> run(r_small, k, damping, dt, std::size_t(horizon / dt));
+    REQUIRE(run.overlap.size() == std::size_t(horizon / dt) + 1);
+    double worst = 0, peak = 0;
+    for (std::size_t n = 0; n < run.overlap.size(); ++n) {
+      CHECK(run.overlap[n] >= 0);
+      worst = std::max(worst, std::abs(run.overlap[n] - exact(double(n) * dt)));
+      peak = std::max(peak, exact(double(n) * dt));
+    }
+    steps.push_back(dt);
+    errors.push_back(worst / peak);
+    MESSAGE("overdamped ζ = 3, Δt = 1/("
+            << per_fast << " |λ−|): max |δ − δ_exact| / max δ = " << errors.back());
+  }
+  CHECK(errors.front() < 0.01);
+  const double order = slope(steps, errors);
+  MESSAGE("observed order " << order);
+  CHECK(order > 0.9);
 }
