@@ -22,7 +22,7 @@ add_executable(granum_tests
 )
 target_link_libraries(granum_tests PRIVATE granum::granum doctest::doctest granum_warnings)
 # GRANUM_TESTS_SKIP: doctest wildcards (comma-separated) of cases the granum_tests run skips. The
-# sanitize preset skips the long repetitions of one code path (1e5 steps of a dense packing, a
+# sanitize preset skips the long repetitions of one code path (1e5 and 1e6 undamped steps, a
 # full preparation, float against double over a sheared run): under ASan + UBSan they cost 90 %
 # of the run and reach no code that the short cases do not.
 set(GRANUM_TESTS_SKIP "" CACHE STRING "doctest test cases that the granum_tests run skips")
