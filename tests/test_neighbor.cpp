@@ -3,8 +3,11 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <random>
 #include <set>
 #include <utility>
+#include <vector>
 
 #include "support.hpp"
 
@@ -80,4 +83,88 @@ TEST_CASE("a deformation that breaks the minimum image is refused with the reaso
                               neighbor::verlet_list<2>{});
   CHECK_THROWS_WITH_AS(integrate_steps(velocity_verlet{}, sys, p, 1e-5, 1000),
                        doctest::Contains("minimum image"), run_error);
+}
+
+namespace {
+/// A sheared mixture of `radii` at area fraction phi (random positions, random velocities of up
+/// to 1 m/s): the list's contacts equal all pairs' at every check, and the
+/// list holds few pairs per particle although r_max/r_min = 10.
+void check_polydisperse(const std::vector<double>& radii, double phi, std::uint64_t seed) {
+  MESSAGE("polydisperse seed " << seed);
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double solid = 0;
+  for (double r : radii) solid += ball_volume<2>(r);
+  const double side = std::sqrt(solid / phi);
+  // random insertion, largest first, with overlaps up to 5 % of the contact distance
+  std::vector<double> sorted = radii;
+  std::sort(sorted.rbegin(), sorted.rend());
+  particles<double, 2> p;
+  const boundary::periodic_box<2> fixed(testing::cube<2>(side));
+  for (double r : sorted) {
+    for (int attempt = 0;; ++attempt) {
+      REQUIRE(attempt < 100000);
+      const vec<double, 2> x{side * u(rng), side * u(rng)};
+      bool free = true;
+      for (std::size_t j = 0; j < p.size() && free; ++j)
+        free = fixed.minimum_image(x - p.positions()[j]).norm() > 0.95 * (r + p.radii()[j]);
+      if (!free) continue;
+      p.add_with_density(x, r, 20.0, vec<double, 2>{2 * (u(rng) - 0.5), 2 * (u(rng) - 0.5)});
+      break;
+    }
+  }
+  using protocol = boundary::pure_shear<2, boundary::symmetric_sine>;
+  boundary::periodic_box<2, protocol> box(
+      protocol(testing::cube<2>(side), boundary::symmetric_sine{0.1, 0.02}));
+  const double r_min = *std::min_element(radii.begin(), radii.end());
+  const double m = 20.0 * ball_volume<2>(r_min);
+  const contact::linear_spring_dashpot<double> law(1e4, 0.1 * std::sqrt(1e4 * m));
+  granum::particle_system sys(law, box, neighbor::verlet_list<2>{});
+  const double dt = contact::recommended_time_step(1e4, law.normal_damping, 0.5 * m);
+  std::size_t checks = 0, most_pairs = 0;
+  auto compare = [&](const auto& s, const auto& q, const step_info& info) {
+    most_pairs = std::max(most_pairs, s.pairs().size());
+    if (info.step % 500 != 0) return;
+    auto copy = q;
+    for (auto& x : copy.positions()) x = s.boundary().wrap(x);
+    granum::particle_system reference(s.law(), boundary::periodic_box<2>(s.boundary().lengths()),
+                                      neighbor::all_pairs{});
+    reference.prepare(copy);
+    const auto listed = contact_ids(s, q);
+    CHECK(listed == contact_ids(reference, copy));
+    CHECK(!listed.empty());
+    ++checks;
+  };
+  const auto result = integrate_steps(velocity_verlet{}, sys, p, dt, 5000, compare);
+  INFO(result.message);
+  REQUIRE(result.ok());
+  CHECK(checks == 11);
+  // pairs within r_i + r_j + skin: a few per particle (a cut-off of 2 r_max + skin for every
+  // pair would list every small particle's neighbours out to ten small diameters)
+  const double per_particle = double(most_pairs) / double(radii.size());
+  std::size_t within_range = 0;  // the pairs a uniform cut-off r_list = 2 r_max + skin would list
+  const double range = sys.search().interaction_range();
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::size_t j = i + 1; j < p.size(); ++j)
+      within_range +=
+          sys.boundary().minimum_image(p.positions()[i] - p.positions()[j]).norm() < range;
+  CHECK(2 * most_pairs < within_range);  // measured: 3 × fewer (uniform radii), 23 × (one large)
+  MESSAGE("r_max/r_min = 10: " << radii.size() << " particles, at most " << most_pairs
+                               << " listed pairs (" << per_particle << " per particle), "
+                               << sys.search().rebuild_count() << " rebuilds; " << within_range
+                               << " pairs within 2 r_max + skin");
+  CHECK(per_particle < 12);
+}
+}  // namespace
+
+TEST_CASE("very polydisperse packings: every contact found, the list's size bounded") {
+  std::mt19937_64 rng(211);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double r_min = 1e-3;
+  std::vector<double> uniform(400), one_large(400);
+  for (auto& r : uniform) r = r_min * (1 + 9 * u(rng));      // r_max/r_min = 10
+  for (auto& r : one_large) r = r_min * (1 + 0.2 * u(rng));  // many small
+  one_large[0] = 10 * r_min;                                 // and one large
+  check_polydisperse(uniform, 0.5, 213);
+  check_polydisperse(one_large, 0.5, 215);
 }

@@ -2,17 +2,20 @@
 // Verlet neighbour list with a skin, built from a cell list (Allen & Tildesley, Computer
 // Simulation of Liquids, 2nd ed., §5.3; doi:10.1093/oso/9780198803195.001.0001).
 //
-// The list holds each pair i < j within r_list = 2 r_max + skin once, with the integer image
+// The list holds each pair i < j within r_i + r_j + skin once (so a polydisperse packing lists
+// its near pairs, not every pair within the largest particles' reach), with the integer image
 // shift m of j (x_j + m ⊙ L is the image of j nearest to i at build time). Positions are wrapped
 // into the box only when the list is built, so m stays valid between builds and a branch vector is
 // x_i − x_j − m ⊙ L, exact while the box deforms (under the affine drive every position and image
 // scales together; under images_only the images carry the box's motion).
 //
-// Rebuild rule: any particle has moved (relative to the affine map of the box) more than half of
-// the skin left over by the deformation since the build,
+// Cells have side ≥ r_list = 2 r_max + skin, the largest pair cut-off. Rebuild rule: any particle
+// has moved (relative to the affine map of the box) more than half of the skin left over by the
+// deformation since the build,
 //   2 max_i |Δx_i| + Δ_box > skin,
 // with Δ_box = max_α |L_α/L_α^build − 1| r_list (affine drive) or max_α |L_α − L_α^build|
-// (images only), so that no pair can come within range unseen.
+// (images only), so that no pair can come within range unseen (a pair's cut-off is at most
+// r_list, so the affine term bounds the change of every listed distance).
 //
 // The pairs are kept as a pair_table (flat arrays and their transpose), the layout the contact
 // kernel reads. With sorting on (the default), every build reorders the particles along the cells
@@ -169,11 +172,12 @@ class verlet_list {
     }
 
     table_.start(n);
-    const double range2 = range_ * range_;
+    const auto& radius = p.radii();
     auto consider = [&](std::size_t i, std::size_t j) {
       const image_shift<D> m = nearest_image<D>(x[i], x[j], l);
       const vec<double, D> r = x[i] - x[j] - shift_vector<D>(m, l);
-      if (r.squaredNorm() < range2) table_.add(std::uint32_t(i), std::uint32_t(j), m);
+      const double cut = double(radius[i]) + double(radius[j]) + skin_;
+      if (r.squaredNorm() < cut * cut) table_.add(std::uint32_t(i), std::uint32_t(j), m);
     };
     for (std::size_t i = 0; i < n; ++i) {
       if (use_cells) {
