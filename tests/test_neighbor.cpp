@@ -168,3 +168,54 @@ TEST_CASE("very polydisperse packings: every contact found, the list's size boun
   check_polydisperse(uniform, 0.5, 213);
   check_polydisperse(one_large, 0.5, 215);
 }
+
+TEST_CASE("particles crossing the periodic boundary a thousand times: wrapped, momentum kept") {
+  // an 8 × 8 lattice drifting at U = (28, 10) m/s with relative velocities of 2 % of U: every disk
+  // crosses x = L more than a thousand times, colliding gently with its neighbours
+  const double r = 5e-3, a = 2.2 * r, side = 8 * a, k = 1e4;
+  std::mt19937_64 rng(223);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const vec<double, 2> flow{28.0, 10.0};
+  particles<double, 2> p;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 8; ++j)
+      p.add_with_density(vec<double, 2>{(i + 0.5) * a, (j + 0.5) * a}, r, 20.0,
+                         flow + 0.02 * flow.norm() * vec<double, 2>{u(rng), u(rng)});
+  granum::particle_system sys(contact::linear_spring_dashpot<double>(k, 0.0),
+                              boundary::periodic_box<2>(testing::cube<2>(side)),
+                              neighbor::verlet_list<2>({.skin_fraction = 1.0}));
+  const double m = p.masses()[0];
+  const double dt = contact::collision_time(k, 0.0, contact::reduced_mass(m, m)) / 50;
+  const std::size_t steps = std::size_t(std::ceil(1000 * side / (flow[0] * dt))) + 2000;
+  const vec<double, 2> p0 = p.momentum();
+  double momentum_scale = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) momentum_scale += m * p.velocities()[i].norm();
+  // between builds a disk moves less than half the skin (r here) past the box: allow the skin
+  const double slack = r;
+  std::size_t outside = 0, checks = 0, contacts_seen = 0;
+  auto watch = [&](const auto& s, const auto& q, const step_info& info) {
+    for (const auto& x : q.positions())
+      outside += !((x.array() > -slack).all() && (x.array() < side + slack).all());
+    if (info.step % 20000 != 0) return;
+    auto copy = q;
+    for (auto& x : copy.positions()) x = s.boundary().wrap(x);
+    granum::particle_system reference(s.law(), boundary::periodic_box<2>(s.boundary().lengths()),
+                                      neighbor::all_pairs{});
+    reference.prepare(copy);
+    const auto listed = contact_ids(s, q);
+    CHECK(listed == contact_ids(reference, copy));
+    contacts_seen += listed.size();
+    ++checks;
+  };
+  const auto result = integrate_steps(velocity_verlet{}, sys, p, dt, steps, watch);
+  REQUIRE(result.ok());
+  const double crossings = flow[0] * dt * double(steps) / side;
+  const double drift = (p.momentum() - p0).norm() / momentum_scale;
+  MESSAGE(steps << " steps: " << crossings << " crossings of x = L per disk, "
+                << sys.search().rebuild_count() << " rebuilds, |ΔP|/Σm|v| = " << drift << ", "
+                << contacts_seen << " contacts at " << checks << " checks");
+  CHECK(crossings > 1000);
+  CHECK(outside == 0);
+  CHECK(drift < 1e-12);
+  CHECK(contacts_seen > 0);
+}
