@@ -24,6 +24,20 @@ std::set<std::pair<std::int64_t, std::int64_t>> contact_ids(const System& sys, c
   return ids;
 }
 
+/// Checks the system's contacts against all pairs of the wrapped positions; returns their count.
+template <class System, class Particles>
+std::size_t check_contacts_against_all_pairs(const System& s, const Particles& q) {
+  auto copy = q;
+  for (auto& x : copy.positions()) x = s.boundary().wrap(x);
+  granum::particle_system reference(
+      s.law(), boundary::periodic_box<System::dimension>(s.boundary().lengths()),
+      neighbor::all_pairs{});
+  reference.prepare(copy);
+  const auto listed = contact_ids(s, q);
+  CHECK(listed == contact_ids(reference, copy));
+  return listed.size();
+}
+
 template <class S, int D, class Drive>
 void check_against_all_pairs(std::uint64_t seed) {
   const int n = D == 2 ? 14 : 6;
@@ -41,16 +55,7 @@ void check_against_all_pairs(std::uint64_t seed) {
   std::size_t checks = 0;
   auto compare = [&](const auto& s, const auto& q, const step_info& info) {
     if (info.step % 250 != 0) return;
-    auto copy = q;
-    vec<double, D> lengths = s.boundary().lengths();
-    for (auto& x : copy.positions()) x = s.boundary().wrap(x);
-    granum::particle_system reference(s.law(), boundary::periodic_box<D>(lengths),
-                                      neighbor::all_pairs{});
-    reference.prepare(copy);
-    const auto listed = contact_ids(s, q);
-    const auto all = contact_ids(reference, copy);
-    CHECK(listed == all);
-    CHECK(!listed.empty());
+    CHECK(check_contacts_against_all_pairs(s, q) > 0);
     ++checks;
   };
   // a quarter period stretches the box by 15 %, particles move ~ 0.5 m/s × 0.02 s: several r0
@@ -125,14 +130,7 @@ void check_polydisperse(const std::vector<double>& radii, double phi, std::uint6
   auto compare = [&](const auto& s, const auto& q, const step_info& info) {
     most_pairs = std::max(most_pairs, s.pairs().size());
     if (info.step % 500 != 0) return;
-    auto copy = q;
-    for (auto& x : copy.positions()) x = s.boundary().wrap(x);
-    granum::particle_system reference(s.law(), boundary::periodic_box<2>(s.boundary().lengths()),
-                                      neighbor::all_pairs{});
-    reference.prepare(copy);
-    const auto listed = contact_ids(s, q);
-    CHECK(listed == contact_ids(reference, copy));
-    CHECK(!listed.empty());
+    CHECK(check_contacts_against_all_pairs(s, q) > 0);
     ++checks;
   };
   const auto result = integrate_steps(velocity_verlet{}, sys, p, dt, 5000, compare);
@@ -197,14 +195,7 @@ TEST_CASE("particles crossing the periodic boundary a thousand times: wrapped, m
     for (const auto& x : q.positions())
       outside += !((x.array() > -slack).all() && (x.array() < side + slack).all());
     if (info.step % 20000 != 0) return;
-    auto copy = q;
-    for (auto& x : copy.positions()) x = s.boundary().wrap(x);
-    granum::particle_system reference(s.law(), boundary::periodic_box<2>(s.boundary().lengths()),
-                                      neighbor::all_pairs{});
-    reference.prepare(copy);
-    const auto listed = contact_ids(s, q);
-    CHECK(listed == contact_ids(reference, copy));
-    contacts_seen += listed.size();
+    contacts_seen += check_contacts_against_all_pairs(s, q);
     ++checks;
   };
   const auto result = integrate_steps(velocity_verlet{}, sys, p, dt, steps, watch);
