@@ -136,3 +136,29 @@ TEST_CASE_TEMPLATE("protocols: exact lengths at sample points, area conserved to
   box1.advance_to(3.5 * cycle, none);
   CHECK(observe::deviatoric_strain(box1) == doctest::Approx(2 * std::log1p(2 * g)).epsilon(1e-12));
 }
+
+TEST_CASE("preparation near jamming (φ = 0.84) and very dense (φ = 0.95): measured as returned") {
+  // the seed's size distribution (uniform radii in [r_min, 2 r_min]) and Table 1's law; the
+  // pressure and overlaps reported are those a fresh system measures on the returned packing
+  for (double phi : {0.84, 0.95}) {
+    auto o = small(200, 17);
+    o.packing_fraction = phi;
+    const auto a = prepare::random_packing<double, 2>(o, table1);
+    auto p = a.particles;
+    granum::particle_system sys(table1, boundary::periodic_box<2>(a.box_lengths),
+                                neighbor::all_pairs{});
+    sys.prepare(p);
+    const double pressure = observe::pressure<2>(observe::stress(sys, p));
+    std::string warnings;
+    for (const auto& w : a.warnings) warnings += "; " + w;
+    MESSAGE("φ = " << phi << ": φ reached " << a.packing_fraction << ", p = " << a.pressure
+                   << " N/m (fresh system " << pressure << "), mean overlap " << a.mean_overlap
+                   << ", E_kin/E_pot " << a.ekin_over_epot << ", " << a.relaxation_steps
+                   << " relaxation steps" << warnings);
+    CHECK(std::abs(a.packing_fraction - phi) < 1e-3);
+    CHECK(a.pressure == doctest::Approx(pressure).epsilon(1e-9));
+    CHECK(std::isfinite(a.ekin_over_epot));
+    // jammed and relaxed, or a warning that names why not
+    CHECK(((a.pressure > 0 && a.ekin_over_epot < o.relaxation_threshold) || !a.warnings.empty()));
+  }
+}

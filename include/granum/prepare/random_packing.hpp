@@ -299,8 +299,9 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
         ", above the threshold ", o.relaxation_threshold));
   }
 
-  // wrap into the box and measure
+  // wrap into the box (the list's image shifts follow) and measure
   for (auto& xi : p.positions()) xi = sys.boundary().wrap(xi);
+  sys.update_neighbors(p);
   out.box_lengths = sys.boundary().lengths();
   out.packing_fraction = p.solid_volume() / sys.boundary().volume();
   double overlap = 0;
