@@ -292,6 +292,13 @@ TEST_CASE("Hertz: a step above the limit at the expected overlap warns, and the 
       CHECK(run.warnings[0].find("stability limit") != std::string::npos);
       CHECK(run.status == run_status::diverged);
       CHECK(run.message.find(detail::concat("at step ", run.steps)) != std::string::npos);
+      // the pair that went too deep, by id: neighbours in the chain
+      const auto deepest = observe::deepest_contact(sys, p);
+      MESSAGE("deepest contact: particles " << deepest.first << " and " << deepest.second
+                                            << ", δ/(r_i + r_j) = " << deepest.relative_overlap);
+      CHECK(deepest.relative_overlap > decltype(sys)::divergence_overlap);
+      CHECK((std::abs(deepest.first - deepest.second) == 1 ||
+             std::abs(deepest.first - deepest.second) == 3));
     }
   }
 }

@@ -115,6 +115,23 @@ fabric_measure<System::dimension> fabric(const System& sys, const Particles& p) 
   return out;
 }
 
+/// The contact with the largest overlap relative to its contact distance, δ/(r_i + r_j), by the
+/// particles' ids: where a run that the divergence guard stopped went wrong.
+struct deepest_contact_measure {
+  std::int64_t first = -1, second = -1;  ///< ids (−1, −1 without contacts)
+  double relative_overlap = 0;
+};
+
+template <class System, class Particles>
+deepest_contact_measure deepest_contact(const System& sys, const Particles& p) {
+  deepest_contact_measure out;
+  sys.for_each_contact(p, [&](const auto& c) {
+    const double relative = c.overlap / (c.overlap + c.distance);
+    if (relative > out.relative_overlap) out = {p.ids()[c.i], p.ids()[c.j], relative};
+  });
+  return out;
+}
+
 struct energy_measure {
   double kinetic = 0;    ///< E_kin of the peculiar velocities
   double potential = 0;  ///< E_pot = Σ_c φ(δ_c)
