@@ -29,35 +29,48 @@ double crossing(double t0, double dt, double d0, double d1, double d2) {
   return t0 + s * dt;
 }
 
+/// A head-on collision of two equal disks (spheres) at relative speed 2 × 0.05 m/s, from touching:
+/// the overlap after every step, until it turns negative (separated) or max_steps.
+template <int D>
+struct head_on {
+  std::vector<double> overlap{0.0};
+  double relative_speed_after = 0;
+  static constexpr double speed = 0.05;
+
+  head_on(double radius, double stiffness, double damping, double dt, std::size_t max_steps) {
+    particles<double, D> p;
+    vec<double, D> x0 = vec<double, D>::Constant(0.5), x1 = x0;
+    // start exactly at contact so that the entry crossing is t = 0
+    x1[0] += 2 * radius;
+    vec<double, D> v0 = vec<double, D>::Zero(), v1 = v0;
+    v0[0] = speed;
+    v1[0] = -speed;
+    p.add_with_density(x0, radius, 20.0, v0);
+    p.add_with_density(x1, radius, 20.0, v1);
+    granum::particle_system sys(contact::linear_spring_dashpot<double>(stiffness, damping),
+                                boundary::periodic_box<D>(vec<double, D>::Ones()),
+                                neighbor::all_pairs{});
+    auto record = [&](const auto&, const auto& q, const step_info& s) {
+      if (s.step == 0) return observer_action::proceed;
+      const double d = (q.positions()[1] - q.positions()[0]).norm();
+      overlap.push_back(2 * radius - d);
+      return overlap.back() < 0 && overlap.size() > 3 ? observer_action::stop
+                                                      : observer_action::proceed;
+    };
+    const auto result = integrate_steps(velocity_verlet{}, sys, p, dt, max_steps, record);
+    CHECK(result.status != run_status::diverged);
+    relative_speed_after = p.velocities()[1][0] - p.velocities()[0][0];
+  }
+};
+
 template <int D>
 collision_measure collide(double radius, double stiffness, double damping, double dt) {
-  particles<double, D> p;
-  const double speed = 0.05;
-  vec<double, D> x0 = vec<double, D>::Constant(0.5), x1 = x0;
-  // start exactly at contact so that the entry crossing is t = 0
-  x1[0] += 2 * radius;
-  vec<double, D> v0 = vec<double, D>::Zero(), v1 = v0;
-  v0[0] = speed;
-  v1[0] = -speed;
-  p.add_with_density(x0, radius, 20.0, v0);
-  p.add_with_density(x1, radius, 20.0, v1);
-  granum::particle_system sys(contact::linear_spring_dashpot<double>(stiffness, damping),
-                              boundary::periodic_box<D>(vec<double, D>::Ones()),
-                              neighbor::all_pairs{});
-  std::vector<double> overlap{0.0};
-  auto record = [&](const auto&, const auto& q, const step_info& s) {
-    if (s.step == 0) return observer_action::proceed;
-    const double d = (q.positions()[1] - q.positions()[0]).norm();
-    overlap.push_back(2 * radius - d);
-    return overlap.back() < 0 && overlap.size() > 3 ? observer_action::stop
-                                                    : observer_action::proceed;
-  };
-  auto result = integrate_steps(velocity_verlet{}, sys, p, dt, 1'000'000, record);
-  REQUIRE(result.status == run_status::stopped);
+  const head_on<D> run(radius, stiffness, damping, dt, 1'000'000);
+  const auto& overlap = run.overlap;
+  REQUIRE(overlap.back() < 0);
   const std::size_t k = overlap.size() - 1;  // first sample with δ < 0
   const double t_out = crossing(double(k - 2) * dt, dt, overlap[k - 2], overlap[k - 1], overlap[k]);
-  const double relative = p.velocities()[1][0] - p.velocities()[0][0];
-  return {t_out, relative / (2 * speed)};
+  return {t_out, run.relative_speed_after / (2 * head_on<D>::speed)};
 }
 
 double slope(const std::vector<double>& h, const std::vector<double>& e) {
@@ -146,4 +159,206 @@ TEST_CASE("velocity Verlet: first order or better with the dashpot") {
   MESSAGE("observed orders: contact time " << time_order << ", restitution " << restitution_order);
   CHECK(time_order > 0.9);
   CHECK(restitution_order > 0.9);
+}
+
+namespace {
+
+/// Four equal disks in a closed chain along x (spacing a < 2r, each touching its two
+/// neighbours): the mode in which neighbours move in opposition, x_i = x_i⁰ + (−1)^i u, obeys
+/// m ü = −4k u − 4γ_n u̇ exactly while the contacts stay closed, an oscillator of stiffness 4k,
+/// damping 4γ_n and mass m. Runs it from u = u0 at rest and returns u after each step (until
+/// |u| exceeds 1 % of r or `steps` steps).
+std::vector<double> chain_mode(double stiffness, double damping, double dt, std::size_t steps) {
+  const double r = 5e-3, a = 1.8 * r, u0 = 1e-6 * r;
+  particles<double, 2> p;
+  for (int i = 0; i < 4; ++i)
+    p.add_with_density(vec<double, 2>{(i + 0.5) * a + (i % 2 ? -u0 : u0), 10 * r}, r, rho);
+  granum::particle_system sys(contact::linear_spring_dashpot<double>(stiffness, damping),
+                              boundary::periodic_box<2>(vec<double, 2>{4 * a, 20 * r}),
+                              neighbor::all_pairs{});
+  std::vector<double> mode;
+  auto record = [&](const auto&, const auto& q, const step_info&) {
+    double u = 0;
+    for (std::size_t i = 0; i < 4; ++i) {
+      const double x = q.positions()[i][0], x0 = (double(q.ids()[i]) + 0.5) * a;
+      u += (q.ids()[i] % 2 ? -0.25 : 0.25) * (x - x0);
+    }
+    mode.push_back(u);
+    return std::abs(u) > 1e-2 * r ? observer_action::stop : observer_action::proceed;
+  };
+  const auto run = integrate_steps(velocity_verlet{}, sys, p, dt, steps, record);
+  CHECK(run.status != run_status::diverged);
+  return mode;
+}
+
+/// Least-squares trace and determinant of the 2×2 recurrence u_{n+1} = T u_n − Δ u_{n−1} that
+/// any two-variable linear step obeys (Cayley–Hamilton), from the first `count` samples.
+std::pair<double, double> recurrence(const std::vector<double>& u, std::size_t count) {
+  double s11 = 0, s12 = 0, s22 = 0, b1 = 0, b2 = 0;
+  for (std::size_t n = 1; n + 1 < std::min(count, u.size()); ++n) {
+    s11 += u[n] * u[n], s12 -= u[n] * u[n - 1], s22 += u[n - 1] * u[n - 1];
+    b1 += u[n] * u[n + 1], b2 -= u[n - 1] * u[n + 1];
+  }
+  const double det = s11 * s22 - s12 * s12;
+  return {(b1 * s22 - b2 * s12) / det, (s11 * b2 - s12 * b1) / det};
+}
+
+}  // namespace
+
+TEST_CASE("velocity Verlet with a dashpot: stable below (2/ω₀)(sqrt(1+ζ²) − ζ), diverging above") {
+  const double m = rho * ball_volume<2>(5e-3);
+  for (double zeta : {0.0, 0.2, 1.0, 3.0}) {
+    // the chain's mode: stiffness 4k, damping 4γ_n, mass m; ζ = 4γ_n/(2 sqrt(4k m))
+    const double damping = zeta * std::sqrt(k * m);
+    const double limit = contact::stability_limit(4 * k, 4 * damping, m);
+    CHECK(limit == doctest::Approx(2 / std::sqrt(4 * k / m) * (std::sqrt(1 + zeta * zeta) - zeta))
+                       .epsilon(1e-14));
+    for (double factor : {0.99, 1.01}) {
+      const double dt = factor * limit;
+      const double s = std::sqrt(4 * k / m) * dt, two_zeta_s = 4 * damping * dt / m;
+      const auto u = chain_mode(k, damping, dt, 3000);
+      const auto [trace, determinant] = recurrence(u, 120);
+      const double rho_step = contact::step_amplification(4 * k, 4 * damping, m, dt);
+      double peak = 0;
+      for (double x : u) peak = std::max(peak, std::abs(x));
+      const double growth = std::abs(u.back() / u[u.size() / 2]);
+      MESSAGE("ζ = " << zeta << ", Δt = " << factor << " × limit: trace " << trace << " (step "
+                     << 2 - s * s - two_zeta_s << "), determinant " << determinant << " (step "
+                     << 1 - two_zeta_s << "), spectral radius " << rho_step << ", " << u.size()
+                     << " steps, peak |u|/u0 " << peak / std::abs(u.front()));
+      // the run's step matrix is the derivation's M (dashpot at the half-step velocity)
+      CHECK(trace == doctest::Approx(2 - s * s - two_zeta_s).epsilon(1e-6));
+      CHECK(determinant == doctest::Approx(1 - two_zeta_s).scale(1).epsilon(1e-6));
+      if (factor < 1) {
+        CHECK(rho_step <= 1 + 1e-12);
+        CHECK(u.size() == 3001);  // step 0 and 3000 steps: never left the linear range
+        CHECK(peak < 20 * std::abs(u.front()));
+      } else {
+        CHECK(rho_step > 1);
+        CHECK(std::abs(u.back()) > 1e3 * std::abs(u.front()));  // grew until stopped
+        // |u| grows by the spectral radius per step (the dominant eigenvalue is real, < −1)
+        const double measured = std::pow(growth, 1.0 / double(u.size() - 1 - u.size() / 2));
+        CHECK(measured == doctest::Approx(rho_step).epsilon(1e-3));
+      }
+    }
+  }
+}
+
+TEST_CASE("the time-step check refuses a step just above the damped pair limit") {
+  const double m = rho * ball_volume<2>(r_small), mstar = contact::reduced_mass(m, m);
+  const double damping = std::sqrt(k * mstar);  // ζ = 0.5: the limit is 0.618 × 2/ω₀
+  const double limit = contact::stability_limit(k, damping, mstar);
+  CHECK(limit / contact::stability_limit(k, mstar) == doctest::Approx(std::sqrt(1.25) - 0.5));
+  particles<double, 2> p;
+  p.add_with_density({0.1, 0.1}, r_small, rho);
+  p.add_with_density({0.2, 0.1}, r_small, rho);
+  const contact::linear_spring_dashpot<double> law(k, damping);
+  CHECK_THROWS_WITH_AS(check_time_step(law, p, 1.001 * limit), doctest::Contains("ζ = "),
+                       invalid_input);
+  CHECK_NOTHROW(check_time_step(law, p, 0.999 * limit));
+}
+
+TEST_CASE("Hertz: a step above the limit at the expected overlap warns, and the guard stops it") {
+  // the closed chain of four disks (see chain_mode) with Hertz contacts at overlap δ0 = 0.1 r:
+  // linearised, the opposed mode is an oscillator of stiffness 4κ(δ0), κ = (3/2) k_H δ0^{1/2}
+  const double r = 5e-3, overlap = 0.1 * r, a = 2 * r - overlap, hertz_k = 1e7;
+  const double m = rho * ball_volume<2>(r);
+  const double kappa = 1.5 * hertz_k * std::sqrt(overlap);
+  const double mode_limit = contact::stability_limit(4 * kappa, 0.0, m);
+  CHECK(contact::hertz_stability_limit(hertz_k, 0.0, m, overlap) ==
+        doctest::Approx(contact::stability_limit(kappa, 0.0, m)));
+  // the collision overlap: ½ m* v² = (2/5) k_H δ^{5/2}
+  const double delta = contact::hertz_collision_overlap(hertz_k, 0.5 * m, 0.3);
+  CHECK(0.4 * hertz_k * std::pow(delta, 2.5) == doctest::Approx(0.5 * 0.5 * m * 0.09));
+  for (double factor : {0.5, 3.0}) {
+    particles<double, 2> p;
+    for (int i = 0; i < 4; ++i)
+      p.add_with_density(vec<double, 2>{(i + 0.5) * a + (i % 2 ? -1e-3 : 1e-3) * r, 10 * r}, r,
+                         rho);
+    granum::particle_system sys(contact::hertz<double>(hertz_k, 0.0),
+                                boundary::periodic_box<2>(vec<double, 2>{4 * a, 20 * r}),
+                                neighbor::all_pairs{});
+    const auto run = integrate_steps(velocity_verlet{}, sys, p, factor * mode_limit, 20000);
+    const std::string warning = run.warnings.empty() ? "none" : run.warnings[0];
+    MESSAGE("Hertz chain at " << factor << " × its linearised limit: "
+                              << std::string(to_string(run.status)) << " after " << run.steps
+                              << " steps; " << run.message << "; warning: " << warning);
+    if (factor < 1) {
+      CHECK(run.ok());
+      CHECK(run.steps == 20000);
+      CHECK(run.warnings.empty());
+    } else {
+      REQUIRE(run.warnings.size() == 1);
+      CHECK(run.warnings[0].find("stability limit") != std::string::npos);
+      CHECK(run.status == run_status::diverged);
+      CHECK(run.message.find(detail::concat("at step ", run.steps)) != std::string::npos);
+      // the pair that went too deep, by id: neighbours in the chain
+      const auto deepest = observe::deepest_contact(sys, p);
+      MESSAGE("deepest contact: particles " << deepest.first << " and " << deepest.second
+                                            << ", δ/(r_i + r_j) = " << deepest.relative_overlap);
+      CHECK(deepest.relative_overlap > decltype(sys)::divergence_overlap);
+      CHECK((std::abs(deepest.first - deepest.second) == 1 ||
+             std::abs(deepest.first - deepest.second) == 3));
+    }
+  }
+}
+
+TEST_CASE("stiffness over six orders of magnitude at the recommended step: t_c, r within 1 %") {
+  const double m = rho * ball_volume<2>(r_small), mstar = contact::reduced_mass(m, m);
+  for (double stiffness : {1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8}) {
+    // a dashpot of fixed restitution 0.8 (ζ = 0.071) over six orders, and the seed's dashpot
+    // from k = 1e3 (ζ from 0.22 to 7e-4 at 1e8). At k = 1e2 the seed's dashpot has ζ = 0.71,
+    // r = 0.043, and the dashpot's first-order error at t_c/50 makes r 24 % low
+    // (docs/time_step.md): not a case t_c/50 resolves to 1 %.
+    std::vector<double> dampings{contact::parameters_from_collision(
+                                     contact::collision_time(stiffness, 0.0, mstar), 0.8, mstar)
+                                     .damping};
+    if (stiffness >= 1e3) dampings.push_back(gamma_n);
+    for (double damping : dampings) {
+      const double tc = contact::collision_time(stiffness, damping, mstar);
+      const double r = contact::restitution(stiffness, damping, mstar);
+      const double dt = contact::recommended_time_step(stiffness, damping, mstar);
+      CHECK(dt < contact::stability_limit(stiffness, damping, mstar));
+      const auto c = collide<2>(r_small, stiffness, damping, dt);
+      INFO("k = " << stiffness << " N/m, γ_n = " << damping << " N s/m: t_c " << c.contact_time
+                  << " vs " << tc << ", r " << c.restitution << " vs " << r);
+      CHECK(std::abs(c.contact_time / tc - 1) < 0.01);
+      CHECK(std::abs(c.restitution / r - 1) < 0.01);
+    }
+  }
+}
+
+TEST_CASE("an overdamped contact: the overlap follows the analytic overdamped solution") {
+  // m* δ̈ = −k δ − γ_n δ̇ with δ(0) = 0, δ̇(0) = v₀ and ζ > 1: the roots λ± = ω₀(−ζ ± sqrt(ζ² − 1))
+  // give δ(t) = v₀ (e^{λ+ t} − e^{λ− t})/(λ+ − λ−) > 0 for all t > 0 (the disks never separate:
+  // the law is not clipped, so the dashpot pulls them together as δ → 0)
+  const double m = rho * ball_volume<2>(r_small), mstar = contact::reduced_mass(m, m);
+  const double zeta = 3.0, w0 = std::sqrt(k / mstar), damping = 2 * zeta * std::sqrt(k * mstar);
+  const double root = std::sqrt(zeta * zeta - 1), fast = w0 * (-zeta - root),
+               slow = w0 * (-zeta + root);
+  const double v0 = 2 * head_on<2>::speed;
+  auto exact = [&](double t) {
+    return v0 * (std::exp(slow * t) - std::exp(fast * t)) / (slow - fast);
+  };
+  const double horizon = 3.0 / -slow;  // three slow time constants
+  std::vector<double> steps, errors;
+  for (double per_fast : {100.0, 200.0, 400.0}) {
+    const double dt = 1.0 / (-fast * per_fast);
+    const head_on<2> run(r_small, k, damping, dt, std::size_t(horizon / dt));
+    REQUIRE(run.overlap.size() == std::size_t(horizon / dt) + 1);
+    double worst = 0, peak = 0;
+    for (std::size_t n = 0; n < run.overlap.size(); ++n) {
+      CHECK(run.overlap[n] >= 0);
+      worst = std::max(worst, std::abs(run.overlap[n] - exact(double(n) * dt)));
+      peak = std::max(peak, exact(double(n) * dt));
+    }
+    steps.push_back(dt);
+    errors.push_back(worst / peak);
+    MESSAGE("overdamped ζ = 3, Δt = 1/("
+            << per_fast << " |λ−|): max |δ − δ_exact| / max δ = " << errors.back());
+  }
+  CHECK(errors.front() < 0.01);
+  const double order = slope(steps, errors);
+  MESSAGE("observed order " << order);
+  CHECK(order > 0.9);
 }
