@@ -348,6 +348,7 @@ TEST_CASE("the minimisers find Rosenbrock's minimum on an analytic landscape wit
 #if GRANUM_HAS_LBFGSPP
   minimises_rosenbrock(gm::lbfgs{});
 #endif
+}
 
 TEST_CASE("minimize leaves the particles in the box: a relaxed packing is valid input elsewhere") {
   // disk 0 sits just inside x = 0 and overlaps disk 1 on its right: relaxation pushes it across

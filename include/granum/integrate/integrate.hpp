@@ -18,6 +18,7 @@
 #include "granum/core/error.hpp"
 #include "granum/core/run_result.hpp"
 #include "granum/integrate/time_step.hpp"
+#include "granum/observe/measures.hpp"
 
 namespace granum {
 
@@ -52,17 +53,22 @@ bool guarded_step(const St& stepper, System& sys, typename System::particles_typ
   result.steps = n + 1;
   result.time = t_next;
   if (!std::isfinite(kinetic)) {
+    std::size_t i = 0;
+    while (i < p.size() && p.velocities()[i].allFinite() && p.positions()[i].allFinite()) ++i;
     result.status = run_status::diverged;
-    result.message = detail::concat("the run went unstable at step ", n + 1, " (t = ", t_next,
-                                    " s): the kinetic energy is not finite");
+    result.message = detail::concat(
+        "the run went unstable at step ", n + 1, " (t = ", t_next,
+        " s): the kinetic energy is not finite",
+        i < p.size() ? detail::concat(" (particle id ", p.ids()[i], " first)") : std::string());
     return false;
   }
   if (sys.flows().excessive_overlap) {
+    const auto deepest = observe::deepest_contact(sys, p);
     result.status = run_status::diverged;
-    result.message =
-        detail::concat("the run went unstable at step ", n + 1, " (t = ", t_next,
-                       " s): an overlap reached ", sys.max_relative_overlap(p),
-                       " of the contact distance (limit ", System::divergence_overlap, ")");
+    result.message = detail::concat(
+        "the run went unstable at step ", n + 1, " (t = ", t_next, " s): the overlap of particles ",
+        deepest.first, " and ", deepest.second, " (ids) reached ", deepest.relative_overlap,
+        " of their contact distance (limit ", System::divergence_overlap, ")");
     return false;
   }
   return true;

@@ -46,10 +46,15 @@ double energy_change(const Landscape& l, const field<D>& s, double alpha) {
 /// indistinguishable from touching. A packing below jamming relaxes towards E = 0 by shrinking
 /// its overlaps, and its force ratio max|F|/f̄ stays of order one however small they get, so the
 /// relative criterion alone would never hold; this state is its minimum.
+/// A landscape without contacts' overlaps (an analytic energy) is never unjammed.
 template <class Landscape>
 bool unjammed(const Landscape& l) {
-  return l.state().contacts > 0 &&
-         l.state().max_relative_overlap <= roundoff_factor * std::numeric_limits<double>::epsilon();
+  if constexpr (requires { l.state().max_relative_overlap; }) {
+    return l.state().contacts > 0 &&
+           l.state().max_relative_overlap <= roundoff_factor * std::numeric_limits<double>::epsilon();
+  } else {
+    return false;
+  }
 }
 
 /// Fills the residual and the state of l into r; true when the criterion holds (for the relative
@@ -65,12 +70,14 @@ bool converged(const Landscape& l, const convergence& c, double previous_energy,
   r.message.clear();
   if (!std::isfinite(r.max_force)) return false;
   if (r.residual <= c.tolerance) return true;
-  if (c.test == criterion::relative_force && unjammed(l)) {
-    r.message = granum::detail::concat(
-        "unjammed: the ", r.contacts, " contacts left overlap by at most ",
-        l.state().max_relative_overlap,
-        " of their contact distance, the resolution of the positions (E = 0 to round-off)");
-    return true;
+  if constexpr (requires { l.state().max_relative_overlap; }) {
+    if (c.test == criterion::relative_force && unjammed(l)) {
+      r.message = granum::detail::concat(
+          "unjammed: the ", r.contacts, " contacts left overlap by at most ",
+          l.state().max_relative_overlap,
+          " of their contact distance, the resolution of the positions (E = 0 to round-off)");
+      return true;
+    }
   }
   return false;
 }

@@ -145,7 +145,13 @@ class verlet_list {
           " m; use a larger box (more particles) or a smaller skin"));
     }
     auto& x = p.positions();
-    for (auto& xi : x) xi = box.wrap(xi);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      if (!x[i].allFinite()) {
+        throw run_error(detail::concat("particle id ", p.ids()[i],
+                                       " has a non-finite position: the run went unstable"));
+      }
+      x[i] = box.wrap(x[i]);
+    }
 
     // cells of side >= r_list
     std::array<int, D> cells{};
