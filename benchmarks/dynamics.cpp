@@ -23,6 +23,8 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <numeric>
+#include <random>
 #include <vector>
 
 namespace {
@@ -156,6 +158,33 @@ void step(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
   state.counters["threads"] = sys.threads_for(p.size());
   state.counters["builds"] = double(sys.search().rebuild_count());
+}
+
+/// The step on particles stored in random order, with the list's spatial reordering on (the first
+/// build sorts them along the cells) or off (they stay in random order): what reordering buys.
+void step_order(benchmark::State& state) {
+  const auto& pk = packing_of<double, 2>(state.range(0));
+  auto p = pk.particles;
+  std::vector<std::uint32_t> order(p.size());
+  std::iota(order.begin(), order.end(), 0u);
+  std::shuffle(order.begin(), order.end(), std::mt19937(7));
+  p.permute(order);
+  system_options o;
+  neighbor::verlet_list_options list;
+  list.sort_particles = state.range(1) != 0;
+  particle_system sys(seed_law<double>(),
+                      boundary::periodic_box<2, shear<2>>(shear<2>(pk.box_lengths, {0.001, 0.05})),
+                      neighbor::verlet_list<2>(list), damping::background_friction<double>(0.0294),
+                      o);
+  sys.prepare(p);
+  const double dt = 1.3e-5;
+  double t = 0;
+  velocity_verlet stepper;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(stepper.do_step(sys, p, t, dt));
+    t += dt;
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
 }
 
 /// The step of the seed scene written by hand over raw arrays (2D, double): kick and drift, the
@@ -292,6 +321,10 @@ BENCHMARK(step<float, 2>)
 BENCHMARK(step<double, 3>)
     ->ArgsProduct({{10000}, {1}, {1, 2}})
     ->ArgNames({"N", "energy", "threads"})
+    ->UseRealTime();
+BENCHMARK(step_order)
+    ->ArgsProduct({{10000, 1000000}, {0, 1}})
+    ->ArgNames({"N", "reorder"})
     ->UseRealTime();
 BENCHMARK(reference_step)->ArgsProduct({{10000}, {0, 1}})->ArgNames({"N", "energy"})->UseRealTime();
 BENCHMARK_MAIN();

@@ -575,7 +575,8 @@ class particle_system {
       }
       if constexpr (Track) {
         dashpot = detail::multiply_add(double(r.dashpot_force), double(r.overlap_rate), dashpot);
-        box_power = detail::multiply_add(-double(r.box_force), double(r.affine_velocity), box_power);
+        box_power =
+            detail::multiply_add(-double(r.box_force), double(r.affine_velocity), box_power);
       }
       excessive |= g.overlap > S(divergence_overlap) * g.contact_distance;
     }
@@ -608,10 +609,10 @@ class particle_system {
     scalar_type force, dashpot_force = 0, overlap_rate = 0, box_force = 0, affine_velocity = 0;
   };
   template <bool Track, bool DashpotFull>
-  static pair_response respond(const Law& law, const contact_geometry<scalar_type, dimension>& g,
-                               const scalar_type* v, std::size_t i, std::size_t j,
-                               const pair_frame& frame, scalar_type radius_i,
-                               scalar_type radius_j) noexcept {
+  GRANUM_ALWAYS_INLINE static pair_response respond(
+      const Law& law, const contact_geometry<scalar_type, dimension>& g, const scalar_type* v,
+      std::size_t i, std::size_t j, const pair_frame& frame, scalar_type radius_i,
+      scalar_type radius_j) noexcept {
     using S = scalar_type;
     contact::normal_contact<S> c{g.overlap, S(0), radius_i, radius_j};
     S un = 0;

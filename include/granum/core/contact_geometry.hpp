@@ -11,14 +11,22 @@
 //   images-only drive (velocities absolute):              u = −m ⊙ L̇, so n·u = −Σ_α n_α m_α L̇_α.
 // pair_separation is cheap (no square root); loops resolve the rest only for touching pairs.
 // nearest_pair_geometry finds m itself, as the nearest image m_α = round((x_i − x_j)_α / L_α), the
-// shift the list stores for every pair that can touch (the list's range is below L/2): the branch-free
-// form for loops the compiler vectorises, which need no shift from memory.
+// shift the list stores for every pair that can touch (the list's range is below L/2): the
+// branch-free form for loops the compiler vectorises, which need no shift from memory.
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 
 #include "granum/core/vector.hpp"
+
+// The pair loops are written for the vectoriser, which sees through a call only once it is inlined:
+// these small functions are always inlined, whatever the size of the translation unit.
+#if defined(__GNUC__) || defined(__clang__)
+#define GRANUM_ALWAYS_INLINE [[gnu::always_inline]] inline
+#else
+#define GRANUM_ALWAYS_INLINE inline
+#endif
 
 namespace granum {
 
@@ -36,9 +44,9 @@ struct contact_geometry {
 /// The branch vector of a pair from its positions xi, xj, image shift m and the box lengths l,
 /// and whether the pair touches; the rest of the geometry follows from resolve_contact.
 template <Scalar S, int D>
-inline contact_geometry<S, D> pair_separation(const double* xi, const double* xj,
-                                              const std::int8_t* m, const double* l, S radius_i,
-                                              S radius_j) noexcept {
+GRANUM_ALWAYS_INLINE contact_geometry<S, D> pair_separation(const double* xi, const double* xj,
+                                                            const std::int8_t* m, const double* l,
+                                                            S radius_i, S radius_j) noexcept {
   contact_geometry<S, D> g;
   S d2 = 0;
   for (int a = 0; a < D; ++a) {
@@ -56,9 +64,10 @@ inline contact_geometry<S, D> pair_separation(const double* xi, const double* xj
 /// image m (see above); inverse_l = 1/L. Indexed rather than given pointers to the two particles,
 /// so that the compiler sees the loads of a vectorised loop as gathers.
 template <Scalar S, int D>
-inline contact_geometry<S, D> nearest_pair_geometry(const double* x, std::size_t i, std::size_t j,
-                                                    const double* l, const double* inverse_l,
-                                                    S radius_i, S radius_j) noexcept {
+GRANUM_ALWAYS_INLINE contact_geometry<S, D> nearest_pair_geometry(const double* x, std::size_t i,
+                                                                  std::size_t j, const double* l,
+                                                                  const double* inverse_l,
+                                                                  S radius_i, S radius_j) noexcept {
   contact_geometry<S, D> g;
   S d2 = 0;
   for (int a = 0; a < D; ++a) {
@@ -79,7 +88,7 @@ inline contact_geometry<S, D> nearest_pair_geometry(const double* x, std::size_t
 
 /// Distance, normal and overlap of a pair from its separation.
 template <Scalar S, int D>
-inline void resolve_contact(contact_geometry<S, D>& g) noexcept {
+GRANUM_ALWAYS_INLINE void resolve_contact(contact_geometry<S, D>& g) noexcept {
   g.distance = std::sqrt(g.distance);
   const S inverse = S(1) / g.distance;
   for (int a = 0; a < D; ++a) g.normal[a] = g.branch[a] * inverse;
@@ -88,9 +97,9 @@ inline void resolve_contact(contact_geometry<S, D>& g) noexcept {
 
 /// The whole geometry of a pair (pair_separation, then resolve_contact).
 template <Scalar S, int D>
-inline contact_geometry<S, D> pair_geometry(const double* xi, const double* xj,
-                                            const std::int8_t* m, const double* l, S radius_i,
-                                            S radius_j) noexcept {
+GRANUM_ALWAYS_INLINE contact_geometry<S, D> pair_geometry(const double* xi, const double* xj,
+                                                          const std::int8_t* m, const double* l,
+                                                          S radius_i, S radius_j) noexcept {
   contact_geometry<S, D> g = pair_separation<S, D>(xi, xj, m, l, radius_i, radius_j);
   resolve_contact(g);
   return g;
@@ -99,8 +108,8 @@ inline contact_geometry<S, D> pair_geometry(const double* xi, const double* xj,
 /// n·u, the normal component of the affine relative velocity of the pair (see above): rate is
 /// ε̇ (affine drive) and length_rate is L̇ (images-only drive); the other is unused.
 template <bool RemapsPositions, Scalar S, int D>
-inline S affine_normal_velocity(const contact_geometry<S, D>& g, const S* rate,
-                                const S* length_rate) noexcept {
+GRANUM_ALWAYS_INLINE S affine_normal_velocity(const contact_geometry<S, D>& g, const S* rate,
+                                              const S* length_rate) noexcept {
   S u = 0;
   if constexpr (RemapsPositions) {
     for (int a = 0; a < D; ++a) u += g.normal[a] * g.normal[a] * rate[a];
@@ -113,8 +122,8 @@ inline S affine_normal_velocity(const contact_geometry<S, D>& g, const S* rate,
 
 /// n·(v_i − v_j) of the velocities v (D per particle).
 template <Scalar S, int D>
-inline S normal_velocity(const contact_geometry<S, D>& g, const S* v, std::size_t i,
-                         std::size_t j) noexcept {
+GRANUM_ALWAYS_INLINE S normal_velocity(const contact_geometry<S, D>& g, const S* v, std::size_t i,
+                                       std::size_t j) noexcept {
   S vn = 0;
   for (int a = 0; a < D; ++a) vn += g.normal[a] * (v[i * D + a] - v[j * D + a]);
   return vn;
