@@ -19,6 +19,7 @@
 #include "granum/core/vector.hpp"
 #include "granum/damping/background_friction.hpp"
 #include "granum/integrate/integrate.hpp"
+#include "granum/integrate/resume.hpp"
 #include "granum/integrate/time_step.hpp"
 #include "granum/integrate/velocity_verlet.hpp"
 #include "granum/neighbor/all_pairs.hpp"

@@ -33,14 +33,25 @@
 // (A branch-free pass over pairs that the compiler vectorises with gathers measured slower on
 // AVX-512 than this loop, which skips non-touching pairs before the square root.)
 //
+// State: besides its parameters (law, boundary protocol, search options, damping, options), a
+// system carries the energy ledger, the flows of the last evaluation (the trapezoid rule's
+// start), whether it was prepared, the box's clock and the neighbour list. state() returns them
+// as one value (particle_system_state) and restore() sets them, so that a run stopped after a
+// step and restored into a freshly constructed system continues bit for bit (io/checkpoint.hpp
+// writes them to a file). The step that follows a restore must not prepare() again: prepare
+// recomputes the forces with the velocities of the end of the step, where the stepper carries the
+// forces of its half-step velocities (integrate/resume.hpp continues a run without it).
+//
 // Threads: advance_collective, forces_collective and step_collective are called by every thread
 // of a parallel region (velocity_verlet opens one per step) and share their work out; advance_to,
 // update_neighbors and compute_forces open their own region of threads_for(N) threads.
 
 #include <algorithm>
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "granum/boundary/periodic_box.hpp"
@@ -101,6 +112,34 @@ struct contact_view {
   double stiffness;      ///< φ''(δ) (0 for laws without one)
 };
 
+/// The state of a search that keeps none between updates (it rebuilds from the positions).
+struct stateless_search {};
+
+/// Everything a particle_system carries besides its parameters (see the header).
+template <class BoxState, class SearchState>
+struct particle_system_state {
+  energy_ledger ledger{};
+  energy_flows flows{};           ///< of the last force evaluation
+  energy_flows previous_flows{};  ///< where the trapezoid rule of the next step starts
+  std::size_t prepared_for = 0;   ///< particles of the last prepare() (0: never prepared)
+  BoxState box{};
+  SearchState search{};
+};
+
+namespace detail {
+template <class Search>
+struct search_state {
+  using type = stateless_search;
+};
+template <class Search>
+requires requires(const Search& s) {
+  s.state();
+}
+struct search_state<Search> {
+  using type = decltype(std::declval<const Search&>().state());
+};
+}  // namespace detail
+
 namespace neighbor {
 /// The pair table of a search (verlet_list::pairs(), all_pairs::pairs<D>()).
 template <int D, class Search>
@@ -134,6 +173,9 @@ class particle_system {
   /// Threads engage only with at least this many particles per thread (measured: below it the
   /// region's synchronisation costs more than the thread saves; benchmarks/dynamics.cpp).
   static constexpr std::size_t min_particles_per_thread = 1000;
+
+  using search_state_type = typename detail::search_state<Search>::type;
+  using state_type = particle_system_state<typename Boundary::state_type, search_state_type>;
 
   static_assert(sizeof(vector_type) == dimension * sizeof(scalar_type) &&
                     sizeof(position<dimension>) == dimension * sizeof(double),
@@ -375,6 +417,49 @@ class particle_system {
   }
   const energy_flows& flows() const noexcept {
     return flows_;
+  }
+
+  /// The ledger, flows, prepared state, box and neighbour list (see the header).
+  state_type state() const {
+    state_type s;
+    s.ledger = ledger_;
+    s.flows = flows_;
+    s.previous_flows = previous_flows_;
+    s.prepared_for = prepared_for_;
+    s.box = box_.state();
+    if constexpr (!std::same_as<search_state_type, stateless_search>) s.search = search_.state();
+    return s;
+  }
+
+  /// Sets the state saved by state() with the particles p as they were then (positions,
+  /// velocities and forces in the same order). Refuses non-finite values, a state prepared for
+  /// another number of particles, and a box or list state these parameters do not give.
+  void restore(const state_type& s, particles_type& p) {
+    if (s.prepared_for != 0 && s.prepared_for != p.size()) {
+      throw invalid_input(detail::concat("system state: prepared for ", s.prepared_for,
+                                         " particles, but there are ", p.size()));
+    }
+    for (double x : {s.ledger.dissipated_dashpot, s.ledger.dissipated_background, s.ledger.work,
+                     s.flows.dashpot, s.flows.background, s.flows.box, s.previous_flows.dashpot,
+                     s.previous_flows.background, s.previous_flows.box})
+      require_finite("system state: an energy ledger or flow entry", x);
+    // each restore checks before it changes anything; a refused list state puts the box back
+    const auto box_before = box_.state();
+    box_.restore(s.box);
+    try {
+      if constexpr (std::same_as<search_state_type, stateless_search>) {
+        if (s.prepared_for != 0) search_.update(p, box_);
+      } else {
+        search_.restore(s.search, p);
+      }
+    } catch (...) {
+      box_.restore(box_before);
+      throw;
+    }
+    ledger_ = s.ledger;
+    flows_ = s.flows;
+    previous_flows_ = s.previous_flows;
+    prepared_for_ = s.prepared_for;
   }
 
   /// The largest δ/(r_i + r_j) over the contacts.

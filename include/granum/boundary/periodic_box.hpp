@@ -9,6 +9,9 @@
 //                 the packing is dragged by its boundary; stored velocities are absolute.
 // ε̇_α = d ln L_α/dt is taken over the last step, ln(L_α(t_{n+1})/L_α(t_n))/Δt: the rate the
 // particles actually saw.
+//
+// The box's state (box_state: its clock, lengths and strain rate) is a value: state() reads it and
+// restore() sets it, e.g. from a checkpoint; the protocol is a parameter and is not part of it.
 
 #include <cmath>
 #include <utility>
@@ -20,6 +23,16 @@
 #include "granum/core/vector.hpp"
 
 namespace granum::boundary {
+
+/// What moving a periodic box changes: its clock, its lengths and the strain rate of the last
+/// step. initial_lengths are the protocol's lengths at t = 0.
+template <int D>
+struct box_state {
+  vec<double, D> lengths = vec<double, D>::Ones();
+  vec<double, D> initial_lengths = vec<double, D>::Ones();
+  vec<double, D> strain_rate = vec<double, D>::Zero();
+  double time = 0;  ///< the protocol time the box is at [s]
+};
 
 struct affine_remap {
   static constexpr bool remaps_positions = true;
@@ -36,6 +49,7 @@ class periodic_box {
   using protocol_type = Protocol;
   using drive_type = DriveT;
   using lengths_type = vec<double, D>;
+  using state_type = box_state<D>;
 
   explicit periodic_box(Protocol protocol) : protocol_(std::move(protocol)) {
     lengths_ = protocol_.lengths(0.0);
@@ -80,6 +94,33 @@ class periodic_box {
     lengths_ = next;
     time_ = t;
     return ratio;
+  }
+
+  /// The clock, lengths and strain rate.
+  box_state<D> state() const { return {lengths_, initial_lengths_, strain_rate_, time_}; }
+
+  /// Sets the state saved by state(). Refuses non-finite values and a state this box's protocol
+  /// does not give (other lengths at the state's time or at t = 0): the box was made with another
+  /// protocol.
+  void restore(const box_state<D>& s) {
+    require_finite("box time", s.time);
+    for (int a = 0; a < D; ++a) require_finite("box strain rate", s.strain_rate[a]);
+    check_lengths(s.lengths, s.time);
+    const lengths_type expected = protocol_.lengths(s.time);
+    for (int a = 0; a < D; ++a) {
+      if (s.initial_lengths[a] != initial_lengths_[a] || s.lengths[a] != expected[a]) {
+        const bool initial = s.initial_lengths[a] != initial_lengths_[a];
+        throw invalid_input(detail::concat(
+            "box state: the box length along axis ", a,
+            initial ? " at t = 0" : " at t = ", initial ? "" : detail::concat(s.time), " is ",
+            initial ? s.initial_lengths[a] : s.lengths[a], " m in the state but ",
+            initial ? initial_lengths_[a] : expected[a],
+            " m under this box's protocol: the protocol differs from the saved run's"));
+      }
+    }
+    lengths_ = s.lengths;
+    strain_rate_ = s.strain_rate;
+    time_ = s.time;
   }
 
   /// Stops the box: its strain rate is zero until the next move (statics, after an affine step).

@@ -14,6 +14,13 @@
 // The observer is obs(const System&, const Particles&, std::size_t step, const minimize_result&)
 // returning void or observer_action (stop ends the run). A step that does not converge is
 // reported in its minimize_result and counted; options.stop_on_failure ends the run there.
+//
+// Resuming: the driver's state between strain steps is the step reached and the box's time at
+// step 0. A run stopped after step k (e.g. restored from a checkpoint written by its observer)
+// continues with options.first_step = k + 1 and options.origin_time = that time: step j then puts
+// the box at origin_time + j T/K as in the run that was never stopped, and there is no initial
+// minimisation. The result's steps is the last strain step reached; its evaluation and failure
+// counts are those of this call.
 
 #include <cstddef>
 #include <string>
@@ -30,6 +37,10 @@ namespace granum::minimize {
 
 struct aqs_options {
   bool stop_on_failure = false;  ///< end the run at the first step that does not converge
+  /// Resume at this strain step (0: a fresh run, which starts with step 0's minimisation).
+  std::size_t first_step = 0;
+  /// With first_step > 0: the box's time at step 0 of the run being resumed [s].
+  double origin_time = 0;
 };
 
 struct aqs_result {
@@ -77,13 +88,25 @@ aqs_result aqs(System& sys, typename System::particles_type& p, std::size_t stra
   const double period = sys.boundary().protocol().period();
   require_positive("protocol period", period);
   aqs_result out;
-  const double t0 = sys.boundary().time();
   const std::size_t total = strain_steps_per_cycle * cycles;
-  for (std::size_t k = 0; k <= total; ++k) {
-    if (k > 0) {
-      const double t = t0 + period * double(k) / double(strain_steps_per_cycle);
-      sys.advance_to(t, p);
+  const std::size_t first = options.first_step;
+  const double t0 = first > 0 ? options.origin_time : sys.boundary().time();
+  auto time_of = [&](std::size_t k) {
+    return t0 + period * double(k) / double(strain_steps_per_cycle);
+  };
+  if (first > 0) {
+    if (first > total + 1)
+      throw invalid_input(granum::detail::concat("aqs: resuming at strain step ", first,
+                                                 ", but the run has ", total + 1, " steps"));
+    if (sys.boundary().time() != time_of(first - 1)) {
+      throw invalid_input(granum::detail::concat(
+          "aqs: resuming at strain step ", first, " needs the box at t = ", time_of(first - 1),
+          " (step ", first - 1, "), but it is at t = ", sys.boundary().time()));
     }
+    out.steps = first - 1;
+  }
+  for (std::size_t k = first; k <= total; ++k) {
+    if (k > 0) sys.advance_to(time_of(k), p);
     for (auto& v : p.velocities()) v.setZero();
     sys.boundary().hold();
     const minimize_result r = minimize(sys, p, solver, criteria);

@@ -19,12 +19,20 @@
 // for memory locality; the permutation of the last build is reported (last_permutation(),
 // reorder_count()), and set_reordering(false) keeps the particles' order, e.g. while a minimiser
 // holds vectors indexed by particle.
+//
+// The list's state (verlet_list_state: the pair table in its order, the reference positions and
+// box lengths of the build, the skin) is a value: state() reads it and restore() sets it, so that
+// a run restored from a checkpoint rebuilds at the same steps and sums the forces over the same
+// pairs in the same order as the run that was never stopped. Rebuilding from the restored
+// positions instead would give another pair order (and another reordering of the particles) and
+// change the force sums in the last bit.
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <numeric>
+#include <utility>
 #include <vector>
 
 #include "granum/core/error.hpp"
@@ -40,6 +48,24 @@ struct verlet_list_options {
   double skin_length = 0;
   /// Reorder particles along the cells at every build, for memory locality.
   bool sort_particles = true;
+};
+
+/// What a verlet_list holds between builds (see the header).
+template <int D>
+struct verlet_list_state {
+  static constexpr std::size_t never_built = std::size_t(-1);
+  std::size_t built_for = never_built;                    ///< particles of the last build
+  double skin = 0;                                        ///< [m]
+  double range = 0;                                       ///< r_list = 2 r_max + skin [m]
+  vec<double, D> build_lengths = vec<double, D>::Ones();  ///< box lengths at the build
+  std::size_t builds = 0;
+  std::size_t reorders = 0;
+  bool reordering = true;
+  /// Positions at the build: reduced (x/L) under the affine drive, absolute under images_only.
+  std::vector<vec<double, D>> reference;
+  /// The pair table in its order: pair k = (first[k], second[k]) with image shift shifts[k].
+  std::vector<std::uint32_t> first, second;
+  std::vector<image_shift<D>> shifts;
 };
 
 template <int D>
@@ -71,6 +97,74 @@ class verlet_list {
   std::size_t reorder_count() const noexcept { return reorders_; }
   /// The last reorder: new index k holds the particle that was at last_permutation()[k].
   const std::vector<std::uint32_t>& last_permutation() const noexcept { return order_; }
+
+  /// The state of the list (see the header). The last permutation is not part of it.
+  verlet_list_state<D> state() const {
+    verlet_list_state<D> s;
+    s.built_for = built_for_;
+    s.skin = skin_;
+    s.range = range_;
+    s.build_lengths = build_lengths_;
+    s.builds = builds_;
+    s.reorders = reorders_;
+    s.reordering = options_.sort_particles;
+    s.reference = reference_;
+    s.first.assign(table_.first(), table_.first() + table_.size());
+    s.second.assign(table_.second(), table_.second() + table_.size());
+    s.shifts.assign(table_.shifts(), table_.shifts() + table_.size());
+    return s;
+  }
+
+  /// Sets the state saved by state() for the particles p (in the order they had then). Refuses a
+  /// state that does not fit p or this list's options: another particle count, a skin or range
+  /// that these options and radii do not give, pairs out of order or out of range.
+  template <class Particles>
+  void restore(verlet_list_state<D> s, const Particles& p) {
+    const std::size_t n = p.size();
+    if (s.built_for == verlet_list_state<D>::never_built) {
+      *this = verlet_list(options_);
+      options_.sort_particles = s.reordering;
+      return;
+    }
+    auto refuse = [](const auto&... what) {
+      throw invalid_input(detail::concat("neighbour list state: ", what...));
+    };
+    if (s.built_for != n || s.reference.size() != n)
+      refuse("built for ", s.built_for, " particles with ", s.reference.size(),
+             " reference positions, but there are ", n);
+    const double skin = options_.skin_length > 0 ? options_.skin_length
+                                                 : options_.skin_fraction * double(p.max_radius());
+    if (s.skin != skin || s.range != 2.0 * double(p.max_radius()) + skin)
+      refuse("skin ", s.skin, " m and range ", s.range, " m, but these options and radii give ",
+             skin, " m and ", 2.0 * double(p.max_radius()) + skin, " m");
+    for (int a = 0; a < D; ++a)
+      if (!std::isfinite(s.build_lengths[a]) || !(s.build_lengths[a] > 0))
+        refuse("box length along axis ", a, " at the build is ", s.build_lengths[a]);
+    for (const auto& x : s.reference)
+      for (int a = 0; a < D; ++a)
+        if (!std::isfinite(x[a])) refuse("a reference position is not finite");
+    const std::size_t pairs = s.first.size();
+    if (s.second.size() != pairs || s.shifts.size() != pairs)
+      refuse(pairs, " first indices, ", s.second.size(), " second indices and ", s.shifts.size(),
+             " image shifts");
+    for (std::size_t k = 0; k < pairs; ++k) {
+      const std::uint32_t i = s.first[k], j = s.second[k];
+      if (!(i < j && j < n) || (k > 0 && i < s.first[k - 1]))
+        refuse("pair ", k, " (", i, ", ", j, ") is not i < j < ", n, " in row order");
+    }
+    table_.start(n);
+    for (std::size_t k = 0; k < pairs; ++k) table_.add(s.first[k], s.second[k], s.shifts[k]);
+    table_.finish();
+    skin_ = s.skin;
+    range_ = s.range;
+    build_lengths_ = s.build_lengths;
+    builds_ = s.builds;
+    reorders_ = s.reorders;
+    options_.sort_particles = s.reordering;
+    reference_ = std::move(s.reference);
+    built_for_ = n;
+    order_.clear();
+  }
 
   /// Rebuilds the list when the rule above asks for it; returns whether it did.
   template <class Particles, class Box>

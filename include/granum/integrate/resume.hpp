@@ -1,0 +1,77 @@
+#pragma once
+// Continuing a dynamics run that was stopped after a step (e.g. restored from a checkpoint) so
+// that it ends bit-identical to the run that was never stopped.
+//
+// integrate_steps(stepper, sys, p, dt, steps) started at box time t₀ takes step n from
+// t₀ + (n − 1) dt to t₀ + n dt, each product n·dt rounded once. A second call started from the
+// box's time after k steps would compute (t₀ + k dt) + m dt instead, which differs in the last
+// bit, and would prepare() the system again, which recomputes the forces with the end-of-step
+// velocities. step_clock keeps t₀, dt and the step count, and continue_steps takes steps
+// k + 1, k + 2, ... at exactly the times of the uninterrupted run, without preparing: the forces
+// in p and the system's state are those the last step left (or a restore() put back).
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#include "granum/core/error.hpp"
+#include "granum/integrate/integrate.hpp"
+
+namespace granum {
+
+/// The clock of a run of equal steps: step n ends at origin + n dt, the time integrate_steps
+/// gives step n of a run that started at origin.
+struct step_clock {
+  double origin = 0;       ///< the box's time at step 0 [s]
+  double dt = 0;           ///< the step [s]
+  std::uint64_t step = 0;  ///< steps taken
+  double time_of(std::uint64_t n) const noexcept { return origin + double(n) * dt; }
+  double time() const noexcept { return time_of(step); }
+};
+
+/// Takes `steps` more steps of a run stopped after clock.step steps; clock.step counts them.
+/// Observers see the run's step count (clock.step after each step), not this call's. The box
+/// must be at clock.time(), to the bit.
+template <class St, ForceSystem System, class... Observers>
+requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>&&...)run_result
+    continue_steps(const St& stepper, System& sys, typename System::particles_type& p,
+                   step_clock& clock, std::size_t steps, Observers&&... observers) {
+  require_positive("time step", clock.dt);
+  if (sys.boundary().time() != clock.time()) {
+    throw invalid_input(detail::concat("continue_steps: the box is at t = ", sys.boundary().time(),
+                                       " s, but step ", clock.step, " of the clock ends at ",
+                                       clock.time(), " s"));
+  }
+  run_result result;
+  result.warnings = check_time_step(sys.law(), p, clock.dt);
+  result.time = clock.time();
+  for (std::size_t done = 0; done < steps; ++done) {
+    const std::uint64_t n = clock.step;
+    const double t = clock.time_of(n), t_next = clock.time_of(n + 1);
+    const double kinetic = stepper.do_step(sys, p, t, t_next - t);
+    clock.step = n + 1;
+    result.steps = done + 1;
+    result.time = t_next;
+    const char* unstable = !std::isfinite(kinetic)         ? "the kinetic energy is not finite"
+                           : sys.flows().excessive_overlap ? "an overlap exceeded the limit"
+                                                           : nullptr;
+    if (unstable) {
+      result.status = run_status::diverged;
+      result.message = detail::concat("the run went unstable at step ", clock.step,
+                                      " (t = ", t_next, " s): ", unstable);
+      return result;
+    }
+    [[maybe_unused]] const step_info info{std::size_t(clock.step), t_next, clock.dt};
+    bool stop = false;
+    ((stop = (detail::call_observer(observers, sys, p, info) == observer_action::stop) || stop),
+     ...);
+    if (stop) {
+      result.status = run_status::stopped;
+      result.message = detail::concat("stopped by an observer at step ", clock.step);
+      return result;
+    }
+  }
+  return result;
+}
+
+}  // namespace granum
