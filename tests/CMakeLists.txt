@@ -19,6 +19,7 @@ add_executable(granum_tests
   test_lammps_data.cpp
   test_precision.cpp
   test_threads.cpp
+  test_checkpoint.cpp
 )
 target_link_libraries(granum_tests PRIVATE granum::granum doctest::doctest granum_warnings)
 # GRANUM_TESTS_SKIP: doctest wildcards (comma-separated) of cases the granum_tests run skips. The
