@@ -526,3 +526,28 @@ TEST_CASE("a writer killed mid-write leaves a complete checkpoint, the previous 
   }
   MESSAGE("killed 6 writers, " << mid_write << " of them with a partial file beside the target");
 }
+
+TEST_CASE("a checkpoint written by another compiler's build restores (the committed fuzz seed)") {
+  // tests/fuzz/fuzz_checkpoint.cpp wrote it with Clang, without OpenMP: 25 disks after 30 steps
+  using protocol = boundary::pure_shear<2, boundary::one_sided_cosine>;
+  const double side = 5 * (2 * 5e-3 * 0.98);
+  particle_system sys(
+      contact::linear_spring_dashpot<double>(1e4, 0.2938),
+      boundary::periodic_box<2, protocol>(protocol(testing::cube<2>(side), {0.02, 100 * 1e-5})),
+      neighbor::verlet_list<2>{}, damping::background_friction<double>(0.0294));
+  particles<double, 2> p;
+  const auto c = io::checkpoint::load(std::string(GRANUM_TEST_DATA_DIR) +
+                                      "/../fuzz/corpus/checkpoint/2d_double_run.bin");
+  io::restore_system(c, sys, p);
+  CHECK(p.size() == 25);
+  CHECK(c.value<std::uint64_t>("run.step") == 30);
+  CHECK(sys.boundary().time() == doctest::Approx(30 * 1e-5).epsilon(1e-12));
+  CHECK(sys.pairs().size() > 0);
+  // and the run continues from it: the dashpots and background friction keep dissipating
+  const energy_ledger before = sys.ledger();
+  CHECK(before.dissipated_dashpot > 0);
+  step_clock clock{c.value<double>("run.origin"), 1e-5, c.value<std::uint64_t>("run.step")};
+  REQUIRE(continue_steps(velocity_verlet{}, sys, p, clock, 10).ok());
+  CHECK(sys.ledger().dissipated_dashpot > before.dissipated_dashpot);
+  CHECK(sys.ledger().dissipated_background > before.dissipated_background);
+}

@@ -16,3 +16,4 @@ function(granum_add_fuzzer name)
 endfunction()
 
 granum_add_fuzzer(packing_csv)
+granum_add_fuzzer(checkpoint)
