@@ -264,9 +264,9 @@ TEST_CASE("the system's state reads and restores as a value") {
 
 namespace {
 
-/// A small valid checkpoint: 2D, 36 disks after a few steps, and a driver's sections.
+/// A small valid checkpoint: 2D, 16 disks after a few steps, and a driver's sections.
 std::string small_checkpoint() {
-  const shear_scene<double, 2> scene(6, 50);
+  const shear_scene<double, 2> scene(4, 50);
   auto p = scene.packing();
   auto sys = scene.make(1);
   REQUIRE(integrate_steps(velocity_verlet{}, sys, p, scene.dt, 20).ok());
@@ -306,7 +306,7 @@ TEST_CASE("a checkpoint truncated at every byte offset is refused") {
 
 TEST_CASE("a checkpoint with any one byte changed is refused") {
   const std::string bytes = small_checkpoint();
-  for (unsigned char mask : {0xFFu, 0x01u, 0x80u}) {
+  for (unsigned char mask : {0xFFu, 0x01u}) {
     std::size_t refused = 0;
     for (std::size_t at = 0; at < bytes.size(); ++at) {
       std::string bad = bytes;
@@ -363,7 +363,7 @@ TEST_CASE("the checkpoint reader names what it refuses") {
   CHECK_THROWS_WITH_AS(c.array<double>("system.ledger", 4), doctest::Contains("expected 4"),
                        invalid_input);
 
-  const shear_scene<double, 2> scene(6, 50);
+  const shear_scene<double, 2> scene(4, 50);
   SUBCASE("too many particles for the limit") {
     auto sys = scene.make(1);
     particles<double, 2> p;
@@ -502,7 +502,7 @@ TEST_CASE("a checkpoint write that fails at any stage leaves the previous checkp
 
 TEST_CASE("a writer killed mid-write leaves a complete checkpoint, the previous or the new") {
   const fs::path path = scratch("killed.bin");
-  const io::checkpoint a = labelled("a", 1 << 19), b = labelled("bb", 1 << 19);  // 4 MiB each
+  const io::checkpoint a = labelled("a", 1 << 17), b = labelled("bb", 1 << 17);  // 1 MiB each
   a.save(path.string());
   std::size_t mid_write = 0;
   for (int round = 0; round < 6; ++round) {

@@ -20,11 +20,12 @@
 //
 // save() writes a temporary file beside the target, flushes and fsyncs it, renames it over the
 // target and fsyncs the directory: the target is always either the previous checkpoint or the
-// new one, whatever fails or kills the writer. The reader refuses with an invalid_input that
-// names the source and the problem: a wrong magic or version, a truncated or oversized file, a
-// checksum mismatch, malformed sections, and in restore_system a state that does not fit the
-// system (another law, dimension or scalar type, counts that disagree, non-finite values). It
-// allocates no more than the input holds and stops at the limits of checkpoint_limits.
+// new one, whatever fails or kills the writer (POSIX calls: open, write, fsync, rename). The reader
+// refuses with an invalid_input that names the source and the problem: a wrong magic or version, a
+// truncated or oversized file, a checksum mismatch, malformed sections, and in restore_system a
+// state that does not fit the system (another law, dimension or scalar type, counts that disagree,
+// non-finite values). It allocates no more than the input holds and stops at the limits of
+// checkpoint_limits.
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -193,9 +194,9 @@ class checkpoint {
   }
   template <class T>
   void put_array(std::string_view name, std::span<const T> values) {
-    std::vector<unsigned char> data;
-    data.reserve(values.size() * sizeof(T));
-    for (T v : values) put_le(data, v);
+    std::vector<unsigned char> data(values.size() * sizeof(T));
+    for (std::size_t k = 0; k < values.size(); ++k)
+      store_le(data.data() + k * sizeof(T), values[k]);
     append(name, section_type_of<T>(), data.data(), data.size());
   }
   template <class T>
@@ -305,9 +306,10 @@ class checkpoint {
         target.has_parent_path() ? target.parent_path().string() : std::string(".");
     const int dir = ::open(directory.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (dir < 0 || ::fsync(dir) != 0) {
+      const int error = errno;
       if (dir >= 0) ::close(dir);
       throw run_error(granum::detail::concat("checkpoint '", path, "': syncing the directory '",
-                                             directory, "' failed: ", std::strerror(errno)));
+                                             directory, "' failed: ", std::strerror(error)));
     }
     ::close(dir);
     if (hook) hook(write_stage::renamed);
@@ -397,11 +399,15 @@ class checkpoint {
                          std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>>;
 
   template <class T>
-  static void put_le(std::vector<unsigned char>& out, T value) {
-    using U = bits_of<T>;
-    const U bits = std::bit_cast<U>(value);
+  static void store_le(unsigned char* out, T value) {
+    const auto bits = std::bit_cast<bits_of<T>>(value);
     for (std::size_t k = 0; k < sizeof(T); ++k)
-      out.push_back(static_cast<unsigned char>(bits >> (8 * k)));
+      out[k] = static_cast<unsigned char>(bits >> (8 * k));
+  }
+  template <class T>
+  static void put_le(std::vector<unsigned char>& out, T value) {
+    out.resize(out.size() + sizeof(T));
+    store_le(out.data() + out.size() - sizeof(T), value);
   }
   template <class T>
   static T get_le(const unsigned char* p) {
