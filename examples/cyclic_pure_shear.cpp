@@ -11,13 +11,16 @@
 #include <granum/granum.hpp>
 #include <granum/io/moduli_json.hpp>
 #include <granum/io/packing.hpp>
+#include <granum/io/run_summary.hpp>
 #include <granum/minimize/relaxed_moduli.hpp>
 #include <granum/minimize/solver.hpp>
 #include <granum/prepare/random_packing.hpp>
+#include <granum/run/checkpoint.hpp>
 #include <granum/run/cycles.hpp>
 
 #include <chrono>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -40,7 +43,9 @@ struct config {
   std::string input, output = "run", solver = "verlet", precision = "double", sizes = "uniform";
   double stiffness = 0, normal_damping = -1, tolerance = 1e-10;
   std::size_t samples_per_cycle = 80, strain_steps_per_cycle = 80, vtk_every = 0,
-              contacts_every = 0;
+              contacts_every = 0, checkpoint_every = 0;
+  std::string restart;
+  io::parameter_list flags;  // every flag's value but --restart's, for the checkpoint
   bool moduli = false, quiet = false, untracked = false, no_plots = false;
   bool statics() const { return solver != "verlet"; }
 };
@@ -110,7 +115,14 @@ config parse(int argc, char** argv) {
              "write every contact (ids, branch, normal, overlap, force) to contacts.csv every this "
              "many samples (0: none)",
              0, many);
+  cl.integer("--checkpoint-every", c.checkpoint_every,
+             "write OUTPUT/checkpoint.bin atomically every this many steps (statics: strain steps; "
+             "0: only on SIGINT/SIGTERM, which write one and stop)", 0, many * many);
+  cl.text("--restart", c.restart,
+          "resume from this checkpoint, the outputs cut back to it; flags as the run's but --threads, "
+          "--quiet, --no-plots, --checkpoint-every, --cycles", "none");
   if (!cl.parse(argc, argv)) std::exit(0);
+  c.flags = cl.values({"--restart"});
 
   if (!cl.given("--phi")) o.packing_fraction = c.dimension == 2 ? 0.85 : 0.68;
   o.sizes = prepare::size_distribution_named(c.sizes);
@@ -161,10 +173,24 @@ int run(const config& c) {
   std::vector<std::string> warnings;
   io::json summary;
 
-  // 1. the packing
+  std::optional<io::checkpoint> saved;  // a restart's, its flags checked before anything is written
+  if (!c.restart.empty())
+    saved = load_for_restart(c.restart, c.flags,
+                             {"--threads", "--quiet", "--no-plots", "--checkpoint-every", "--cycles"},
+                             "flag");
+
+  // 1. the packing (a restart: the particles come with the system's state below)
   particles<S, D> p;
   vec<double, D> lengths;
-  if (!c.input.empty()) {
+  double dt = c.dt, p0 = 0, mean_diameter = 0;
+  std::size_t steps_per_cycle = c.statics() ? c.strain_steps_per_cycle : c.steps_per_cycle;
+  if (saved) {
+    const io::json j = io::json::parse(saved->text("run.program"));  // doubles round-trip
+    summary = j.at("summary"), warnings = j.at("warnings"), steps_per_cycle = j.at("steps");
+    const auto d = j.at("derived").get<std::array<double, 3 + D>>();
+    dt = d[0], p0 = d[1], mean_diameter = d[2];
+    for (int a = 0; a < D; ++a) lengths[a] = d[3 + a];
+  } else if (!c.input.empty()) {
     auto file = io::read_any_packing<S, D>(c.input, o.density);
     p = std::move(file.particles);
     lengths = file.box_lengths;
@@ -176,31 +202,24 @@ int run(const config& c) {
     auto packed = prepare::random_packing<S, D>(o, law);
     p = std::move(packed.particles);
     lengths = packed.box_lengths;
-    summary["packing"] = {{"source", "prepared"},
-                          {"compression_steps", packed.compression_steps},
-                          {"relaxation_steps", packed.relaxation_steps},
-                          {"ekin_over_epot", packed.ekin_over_epot},
-                          {"mean_overlap_over_mean_radius", packed.mean_overlap}};
+    summary["packing"] = io::preparation_description(packed);
     for (auto& w : packed.warnings) warnings.push_back("preparation: " + w);
   }
-  double dt = c.dt;
-  if (dt <= 0) {
-    const double m = o.density * ball_volume<D>(double(p.min_radius()));
-    dt = contact::recommended_time_step(k, gamma_n, contact::reduced_mass(m, m));
-  }
-  summary["packing"]["packing_fraction"] = p.solid_volume() / lengths.prod();
-  summary["packing"]["particles"] = p.size();
-
-  // 2. the protocol: steps per cycle given, or from the inertial number at the start
-  const double mean_diameter = 2.0 * p.mean_radius();
-  const double p0 = packing_pressure(law, lengths, p);
   const auto profile = boundary::stretch_profile_named(c.profile);
-  std::size_t steps_per_cycle = c.statics() ? c.strain_steps_per_cycle : c.steps_per_cycle;
-  if (steps_per_cycle == 0) {
-    steps_per_cycle = steps_per_cycle_for(
-        cycle_time_for_inertial_number(boundary::peak_rate_factor(profile, c.amplitude),
-                                       mean_diameter, p0, o.density, c.inertial_number),
-        dt, c.samples_per_cycle);
+  if (!saved) {
+    const double m = o.density * ball_volume<D>(double(p.min_radius()));
+    if (dt <= 0) dt = contact::recommended_time_step(k, gamma_n, contact::reduced_mass(m, m));
+    summary["packing"].update(
+        {{"packing_fraction", p.solid_volume() / lengths.prod()}, {"particles", p.size()}});
+    // 2. the protocol: steps per cycle given, or from the inertial number at the start
+    mean_diameter = 2.0 * p.mean_radius();
+    p0 = packing_pressure(law, lengths, p);
+    if (steps_per_cycle == 0) {
+      steps_per_cycle = steps_per_cycle_for(
+          cycle_time_for_inertial_number(boundary::peak_rate_factor(profile, c.amplitude),
+                                         mean_diameter, p0, o.density, c.inertial_number),
+          dt, c.samples_per_cycle);
+    }
   }
   // statics: the protocol's time is a parameter of the box path (one unit per strain step)
   const double cycle_time = double(steps_per_cycle) * (c.statics() ? 1.0 : dt);
@@ -211,99 +230,83 @@ int run(const config& c) {
           shear(lengths, boundary::make_stretch(profile, c.amplitude, cycle_time))),
       neighbor::verlet_list<D>{}, damping::background_friction<S>(S(o.background_damping)),
       system_options{.track_energy = !c.untracked, .threads = o.threads});
+  run_state state;
+  if (saved) io::restore_system(*saved, sys, p), state = load_run_state(*saved);
   // the input and the protocol are valid: only now is anything written
-  output_directory out(c.output);
-  if (c.moduli) {  // moduli.json: B and G (SPEC §3) at the packing's energy minimum
+  output_directory out = saved ? output_directory(c.output, load_output_lengths(*saved))
+                               : output_directory(c.output);
+  if (c.moduli && !saved) {  // moduli.json: B and G (SPEC §3) at the packing's energy minimum
     const auto m = minimize::relaxed_moduli(contact::linear_spring_dashpot<double>{k, 0.0}, lengths,
                                             p, convergence::relative(c.tolerance));
     io::moduli_json(m).save(c.output + "/moduli.json");
     if (!c.quiet)
       std::cerr << "moduli: B = " << m.bulk_modulus_B << ", G = " << m.shear_modulus_G << '\n';
   }
-  io::write_packing(c.output + "/packing_initial.csv", p, sys.boundary());
+  if (!saved) io::write_packing(c.output + "/packing_initial.csv", p, sys.boundary());
 
-  // 3. the run, with its observers
+  // 3. the run, with its observers; the checkpoint writer last
   trace_recorder<D> trace(out, {mean_diameter, o.density, c.inertial_number});
   cycle_recorder cycles(out);
   energy_balance balance;
   vtk_series<D> vtk(c.output, c.vtk_every);
   contact_network<D> contacts(out, c.contacts_every);
   progress_line progress(!c.quiet);
+  if (saved) restore_accumulated(*saved, trace, balance, vtk);
+  checkpoint_writer writer(
+      c.output + "/checkpoint.bin", c.checkpoint_every, c.flags, state, out,
+      [&](io::checkpoint& cp) {
+        io::json j = {{"summary", summary}, {"warnings", warnings}, {"steps", steps_per_cycle}};
+        j["derived"] = {dt, p0, mean_diameter};
+        for (int a = 0; a < D; ++a) j["derived"].push_back(lengths[a]);
+        cp.put_text("run.program", j.dump());
+        save_accumulated(cp, trace, balance, vtk);
+      });
+  install_stop_signals();
   const auto run_start = std::chrono::steady_clock::now();
   run_result result;
   if (!c.statics()) {
     result = run_cycles(dynamics<>{dt, steps_per_cycle, c.samples_per_cycle}, sys, p, c.cycles,
-                        trace, cycles, balance, vtk, contacts, progress);
+                        state, trace, cycles, balance, vtk, contacts, progress, writer);
   } else {
     solver_costs costs(out);
     const quasi_static<minimize::any_minimizer> aqs{
         steps_per_cycle, minimize::make_minimizer(c.solver), convergence::relative(c.tolerance)};
-    result = run_cycles(aqs, sys, p, c.cycles, costs, trace, cycles, vtk, contacts, progress);
+    result = run_cycles(aqs, sys, p, c.cycles, state, costs, trace, cycles, vtk, contacts,
+                        progress, writer);
   }
   out.close();
   warnings.insert(warnings.end(), result.warnings.begin(), result.warnings.end());
   if (const auto w = trace.inertial_warning(); !w.empty()) warnings.push_back(w);
   io::write_packing(c.output + "/packing_final.csv", p, sys.boundary());
-  const auto seconds = [](auto since) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-  };
-  const double wall = seconds(wall_start), shear_wall = seconds(run_start);
+  const auto now = std::chrono::steady_clock::now();
+  const double wall = std::chrono::duration<double>(now - wall_start).count(),
+               shear_wall = std::chrono::duration<double>(now - run_start).count();
 
   // 4. summary.json
   auto& params = summary["parameters"];
-  params = {{"dimension", D},
-            {"precision", c.precision},
-            {"solver", c.solver},
-            {"particles", p.size()},
-            {"packing_fraction_target", o.packing_fraction},
-            {"cycles", c.cycles},
-            {"amplitude", c.amplitude},
-            {"profile", c.profile},
+  params = {{"dimension", D}, {"precision", c.precision}, {"solver", c.solver},
+            {"particles", p.size()}, {"packing_fraction_target", o.packing_fraction},
+            {"cycles", c.cycles}, {"amplitude", c.amplitude}, {"profile", c.profile},
             {"peak_gamma", boundary::peak_shear_strain(profile, c.amplitude)}};
   params[c.statics() ? "strain_steps_per_cycle" : "steps_per_cycle"] = steps_per_cycle;
-  if (c.statics()) {
-    params["tolerance"] = c.tolerance;
-    params["convergence"] = "max particle force <= tolerance x mean contact force";
-  } else {
-    params["inertial_number_target"] = c.inertial_number;
-    params["time_step"] = dt;
-    params["samples_per_cycle"] = c.samples_per_cycle;
-  }
-  params.update({{"seed", o.seed},
-                 {"threads", o.threads},
-                 {"size_distribution", c.sizes},
-                 {"min_radius", o.min_radius},
-                 {"max_radius", o.max_radius},
-                 {"density", o.density},
-                 {"normal_stiffness", k},
-                 {"normal_damping", gamma_n},
-                 {"background_damping", o.background_damping},
-                 {"dashpot_velocity", "full"},
-                 {"background_friction_frame", "affine"},
-                 {"relaxation_threshold", o.relaxation_threshold},
-                 {"input", c.input}});
-  summary["build"] = {{"granum_version", granum::version}, {"compiler", granum::compiler}};
-  if (granum::build_flags)
-    summary["build"].update({{"build_type", granum::build_type}, {"flags", granum::build_flags}});
+  if (c.statics())
+    params.update({{"tolerance", c.tolerance},
+                   {"convergence", "max particle force <= tolerance x mean contact force"}});
   else
-    summary["build"]["flags"] = "not recorded (built without granum's CMake)";
-  summary.update(
-      {{"status", to_string(result.status)},
-       {"message", result.message},
-       {"steps", result.steps},
-       {"simulated_time", result.time},
-       {"wall_time_seconds", wall},
-       {"shear_wall_time_seconds", shear_wall},
-       {"particle_steps_per_second", double(result.steps) * double(p.size()) / shear_wall},
-       {"initial_pressure", p0}});
-  if (c.statics()) {
-    summary.update(
-        {{"iterations", result.iterations},
-         {"force_evaluations", result.force_evaluations},
-         {"hessian_vector_products", result.hessian_vector_products},
-         {"failed_strain_steps", result.failed_steps},
-         {"seconds_per_strain_step", shear_wall / double(std::max<std::size_t>(1, result.steps))}});
-  } else {
+    params.update({{"inertial_number_target", c.inertial_number}, {"time_step", dt},
+                   {"samples_per_cycle", c.samples_per_cycle}});
+  params.update({{"seed", o.seed}, {"threads", o.threads}, {"size_distribution", c.sizes},
+                 {"min_radius", o.min_radius}, {"max_radius", o.max_radius},
+                 {"density", o.density}, {"normal_stiffness", k}, {"normal_damping", gamma_n},
+                 {"background_damping", o.background_damping}, {"dashpot_velocity", "full"},
+                 {"background_friction_frame", "affine"},
+                 {"relaxation_threshold", o.relaxation_threshold}, {"input", c.input}});
+  summary["build"] = io::build_description();
+  if (writer.signal) result.message = writer.interruption();
+  summary.update(io::run_outcome(result, p.size(), shear_wall, c.statics(),
+                                 writer.signal ? "interrupted" : ""));
+  summary.update({{"wall_time_seconds", wall}, {"initial_pressure", p0}});
+  if (!c.statics()) {
     const auto tracked = [&](double v) {
       return c.untracked ? io::json("not tracked (--no-energy-tracking)") : io::json(v);
     };
@@ -317,16 +320,16 @@ int run(const config& c) {
   summary.save(c.output + "/summary.json");
 
   for (const auto& w : warnings) std::cerr << "warning: " << w << '\n';
+  if (writer.signal) return std::cerr << "cyclic_pure_shear: " << result.message << '\n', 0;
   if (!result.ok()) {
     std::cerr << "cyclic_pure_shear: " << result.message << " (the samples so far are in "
               << c.output << "/trace.csv)\n";
     return 2;
   }
-  if (!c.quiet) {
+  if (!c.quiet)
     std::cerr << "done: " << result.steps << (c.statics() ? " strain steps" : " steps") << " of "
               << p.size() << " particles in " << shear_wall << " s; outputs in " << c.output
               << "\n";
-  }
   if (!c.no_plots) {
     examples::plot(std::string(GRANUM_SOURCE_DIR) + "/scripts/plot_cyclic_pure_shear.py",
                    examples::shell_quote(c.output),

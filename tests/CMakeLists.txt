@@ -64,6 +64,9 @@ if(GRANUM_BUILD_EXAMPLES)
   add_test(NAME cyclic_pure_shear_program
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/programs/check_cyclic_pure_shear.py
             $<TARGET_FILE:cyclic_pure_shear> ${CMAKE_CURRENT_BINARY_DIR}/program-runs)
+  add_test(NAME cyclic_pure_shear_restart
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/programs/check_restart.py
+            $<TARGET_FILE:cyclic_pure_shear> ${CMAKE_CURRENT_BINARY_DIR}/restart-runs)
 endif()
 
 # LAMMPS reads granum's data files and granum reads LAMMPS's, when LAMMPS is installed.

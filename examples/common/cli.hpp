@@ -11,6 +11,7 @@
 // error leaves the program with exit status 64 (EX_USAGE of sysexits.h).
 
 #include <CLI/CLI.hpp>
+#include <granum/core/error.hpp>
 
 #include <algorithm>
 #include <cerrno>
@@ -24,6 +25,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace examples {
@@ -197,6 +199,26 @@ class command_line {
   /// Whether `flag` (as "--name") was given.
   bool given(const std::string& flag) const { return app_.count(flag) > 0; }
 
+  /// Every flag but --help and those in `skip`, as (flag, value) texts: a given flag's last value
+  /// as given, otherwise its default (the bound variable's value now); a switch "true"/"false".
+  std::vector<std::pair<std::string, std::string>> values(
+      const std::vector<std::string>& skip = {}) {
+    std::vector<std::pair<std::string, std::string>> out;
+    for (CLI::Option* o : app_.get_options()) {
+      const std::string name = o->get_name();
+      if (name == "--help" || std::find(skip.begin(), skip.end(), name) != skip.end()) continue;
+      std::string value;
+      if (o->get_type_size() == 0)
+        value = o->count() > 0 ? "true" : "false";
+      else if (o->count() > 0)
+        value = o->results().back();
+      else
+        value = o->capture_default_str()->get_default_str();
+      out.emplace_back(name, value);
+    }
+    return out;
+  }
+
   std::string help() const { return app_.help(); }
   CLI::App& app() { return app_; }
 
@@ -232,8 +254,8 @@ class command_line {
   bool repeats_refused_;
 };
 
-/// The body of a program's main: returns body()'s status; a usage_error prints
-/// "program: message" and returns 64, any other exception prints "program: message" and
+/// The body of a program's main: returns body()'s status; a usage_error or a
+/// granum::parameter_conflict prints "program: message" and returns 64, any other exception prints "program: message" and
 /// returns 1.
 template <class Body>
 int run_program(const char* program, Body&& body) {
@@ -241,6 +263,9 @@ int run_program(const char* program, Body&& body) {
     return body();
   } catch (const usage_error& e) {
     std::cerr << program << ": " << e.what() << " (see --help)\n";
+    return usage_exit_code;
+  } catch (const granum::parameter_conflict& e) {  // flags that contradict a restart's checkpoint
+    std::cerr << program << ": " << e.what() << "\n";
     return usage_exit_code;
   } catch (const std::exception& e) {
     std::cerr << program << ": " << e.what() << "\n";

@@ -15,6 +15,12 @@ class invalid_input : public std::invalid_argument {
 };
 
 /// Thrown when a valid run cannot continue (minimum image broken by the deformation, ...).
+/// Input that contradicts a saved run: a restart whose parameters differ from its checkpoint's.
+class parameter_conflict : public invalid_input {
+ public:
+  using invalid_input::invalid_input;
+};
+
 class run_error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

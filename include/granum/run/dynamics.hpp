@@ -1,7 +1,8 @@
 #pragma once
 // run_cycles(dynamics{...}, sys, p, cycles, [state,] observers...): `cycles` cycles of the box's
 // protocol by time stepping, with the observers called on samples_per_cycle evenly spaced
-// samples of every cycle and on the initial state (step 0).
+// samples of every cycle and on the initial state (step 0); an observer that declares
+// `static constexpr bool every_step = true` (run/checkpoint.hpp's writer) after every step.
 //
 // Step n goes from t₀ + n Δt to t₀ + (n + 1) Δt, t₀ the box's clock when the run starts
 // (run_state::start_time), so a resumed run takes bit for bit the steps of an uninterrupted one.
@@ -55,6 +56,24 @@ inline std::size_t total_steps(std::size_t per_cycle, std::size_t cycles) {
   }
   return per_cycle * cycles;
 }
+/// Observers that declare `static constexpr bool every_step = true` (a checkpoint writer) are
+/// called after every step, the others only on samples.
+template <class Obs>
+concept every_step_observer = requires {
+  requires std::remove_cvref_t<Obs>::every_step;
+};
+template <class System, class Particles, class... Observers>
+bool notify_every_step(const System& sys, const Particles& p, const step_info& info,
+                       Observers&... obs) {
+  bool stop = false;
+  (
+      [&] {
+        if constexpr (every_step_observer<Observers>)
+          stop |= call_observer(obs, sys, p, info) == observer_action::stop;
+      }(),
+      ...);
+  return stop;
+}
 inline void check_resume(const run_state& state, std::size_t total) {
   if (state.phase != run_phase::not_started && state.step > total) {
     throw invalid_input(detail::concat("the run's state is at step ", state.step, ", past the ",
@@ -103,7 +122,12 @@ run_result run_cycles(const dynamics<St>& protocol, System& sys, Particles& p, s
     state.step = n + 1;
     state.cycle = state.step / per_cycle;
     if (!stable) return result;
-    if (state.step % every == 0 && observe(state.step, result.time)) {
+    const bool sample = state.step % every == 0;
+    if (sample ? observe(state.step, result.time)
+               : detail::notify_every_step(std::as_const(sys), std::as_const(p),
+                                           step_info{state.step, result.time, dt, state.samples,
+                                                     state.cycle, per_cycle, total},
+                                           observers...)) {
       result.status = run_status::stopped;
       result.message = detail::concat("stopped by an observer at step ", state.step);
       return result;
