@@ -13,6 +13,7 @@ usage: check_restart.py PROGRAM SCRATCH_DIR
 """
 import json
 import os
+import random
 import shutil
 import signal
 import subprocess
@@ -149,22 +150,27 @@ def main():
     check(r.returncode == 0, f"static restart exits 0 ({r.stderr.strip()[-200:]})")
     same_outputs(swhole, spart, "--solver fire resumed at strain step 13")
 
-    # 6. 2000 disks: the force loop on two threads gives the same bits as on one
-    big = path("big")
-    r = run(program, "--particles", "2000", "--cycles", "1", "--steps-per-cycle", "60",
-            "--samples-per-cycle", "6", "--amplitude", "0.005", "--output", big, "--threads", "2",
-            *quiet)
-    check(r.returncode == 0, f"2000-disk run exits 0 ({r.stderr.strip()[-200:]})")
-    packing = os.path.join(big, "packing_initial.csv")
+    # 6. 2000 disks (a jittered 50 x 40 lattice of overlapping disks of radius 5 to 6 mm, a file
+    # rather than a prepared packing, to keep the test fast): the force loop on two threads
+    # gives the same bits as on one
+    rng = random.Random(11)
+    packing = path("lattice.csv")
+    with open(packing, "w") as f:
+        f.write("# box 0.55 0.44\nid,x,y,radius\n")
+        for k in range(2000):
+            i, j = k % 50, k // 50
+            f.write(f"{k},{(i + 0.5 + rng.uniform(-0.05, 0.05)) * 0.011!r},"
+                    f"{(j + 0.5 + rng.uniform(-0.05, 0.05)) * 0.011!r},{rng.uniform(5e-3, 6e-3)!r}\n")
     traces = []
     for threads in ("1", "2"):
         out = path("big" + threads)
-        r = run(program, "--input", packing, "--cycles", "1", "--steps-per-cycle", "60",
-                "--samples-per-cycle", "6", "--amplitude", "0.005", "--output", out,
+        r = run(program, "--input", packing, "--cycles", "1", "--steps-per-cycle", "200",
+                "--samples-per-cycle", "10", "--amplitude", "0.005", "--output", out,
                 "--threads", threads, *quiet)
         check(r.returncode == 0, f"{threads}-thread run exits 0 ({r.stderr.strip()[-200:]})")
         traces.append(read(os.path.join(out, "trace.csv")) if r.returncode == 0 else b"")
-    check(traces[0] and traces[0] == traces[1], "2000 disks: trace.csv identical on 1 and 2 threads")
+    check(traces[0] and traces[0] == traces[1] and traces[0].count(b"\n") == 12,
+          "2000 disks: trace.csv identical on 1 and 2 threads")
 
     if failures:
         print(f"{len(failures)} checks failed")
