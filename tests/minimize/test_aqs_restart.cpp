@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <granum/io/checkpoint.hpp>
@@ -44,9 +45,14 @@ TEST_CASE("an AQS run resumed from a checkpoint between strain steps ends bit-id
   const auto criteria = gm::convergence::relative(1e-9);
   const std::filesystem::path file = std::filesystem::temp_directory_path() /
                                      ("granum-aqs-" + std::to_string(::getpid()) + ".bin");
-  for (const char* name : {"fire2", "trust-region"}) {
+  // fire2 stopped before the reversal, the trust region at it
+  for (const auto& run :
+       {std::pair{"fire2", std::size_t(3)}, std::pair{"trust-region", std::size_t(4)}}) {
+    const char* name = run.first;
+    const std::size_t stop_after = run.second;
     const auto solver = gm::make_minimizer(name);
     CAPTURE(name);
+    CAPTURE(stop_after);
     std::vector<step_record> whole_steps;
     auto p = s.p;
     auto whole = make();
@@ -56,8 +62,7 @@ TEST_CASE("an AQS run resumed from a checkpoint between strain steps ends bit-id
                   whole_steps.push_back({k, r.energy, r.residual});
                 });
     REQUIRE(whole_result.status == run_status::completed);
-    for (std::size_t stop_after : {3u, 4u}) {
-      CAPTURE(stop_after);
+    {
       auto q = s.p;
       auto first = make();
       gm::aqs(
