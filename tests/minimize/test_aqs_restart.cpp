@@ -1,7 +1,8 @@
-// Exact restart of the quasi-static path: an AQS run stopped between strain steps (its observer
-// writes a checkpoint and stops it), restored into a freshly constructed system and resumed with
-// aqs_options::first_step and origin_time, takes the remaining strain steps to the same bits as
-// the run that was never stopped: every step's energy and residual, the final positions and forces.
+// Exact restart of the quasi-static path: a run_cycles(quasi_static{...}) run stopped between
+// strain steps (its last observer writes a checkpoint file of the system and the run_state, and
+// stops it), restored into a freshly constructed system and resumed from the restored run_state,
+// takes the remaining strain steps to the same bits as the run that was never stopped: every
+// step's energy and residual, the final positions and forces.
 #include <doctest/doctest.h>
 
 #include <unistd.h>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include <granum/io/checkpoint.hpp>
+#include <granum/run/cycles.hpp>
 
 #include "support.hpp"
 
@@ -50,68 +52,63 @@ TEST_CASE("an AQS run resumed from a checkpoint between strain steps ends bit-id
        {std::pair{"fire2", std::size_t(3)}, std::pair{"trust-region", std::size_t(4)}}) {
     const char* name = run.first;
     const std::size_t stop_after = run.second;
-    const auto solver = gm::make_minimizer(name);
+    const quasi_static<gm::any_minimizer> statics{steps_per_cycle, gm::make_minimizer(name),
+                                                  criteria};
     CAPTURE(name);
     CAPTURE(stop_after);
     std::vector<step_record> whole_steps;
+    auto record = [](std::vector<step_record>& into) {
+      return [&into](const auto&, const auto&, const step_info& info) {
+        into.push_back({info.step, info.relaxation->energy, info.relaxation->residual});
+      };
+    };
     auto p = s.p;
     auto whole = make();
-    const auto whole_result =
-        gm::aqs(whole, p, steps_per_cycle, 1, solver, criteria,
-                [&](const auto&, const auto&, std::size_t k, const gm::minimize_result& r) {
-                  whole_steps.push_back({k, r.energy, r.residual});
-                });
-    REQUIRE(whole_result.status == run_status::completed);
-    {
-      auto q = s.p;
-      auto first = make();
-      gm::aqs(
-          first, q, steps_per_cycle, 1, solver, criteria,
-          [&](const auto& sys, const auto& particles, std::size_t k, const gm::minimize_result&) {
-            if (k < stop_after) return observer_action::proceed;
-            io::checkpoint c;
-            io::save_system(c, sys, particles);
-            c.put_value<std::uint64_t>("aqs.step", k);
-            c.put_value<double>("aqs.origin_time", 0.0);
-            c.save(file.string());
-            return observer_action::stop;
-          });
-      const auto c = io::checkpoint::load(file.string());
-      auto resumed = make();
-      particles<double, 2> r;
-      io::restore_system(c, resumed, r);
-      gm::aqs_options resume;
-      resume.first_step = std::size_t(c.value<std::uint64_t>("aqs.step")) + 1;
-      resume.origin_time = c.value<double>("aqs.origin_time");
-      std::vector<step_record> resumed_steps;
-      const auto result = gm::aqs(
-          resumed, r, steps_per_cycle, 1, solver, criteria,
-          [&](const auto&, const auto&, std::size_t k, const gm::minimize_result& m) {
-            resumed_steps.push_back({k, m.energy, m.residual});
-          },
-          resume);
-      CHECK(result.status == run_status::completed);
-      REQUIRE(resumed_steps.size() == steps_per_cycle - stop_after);
-      for (std::size_t i = 0; i < resumed_steps.size(); ++i) {
-        const auto& expected = whole_steps[stop_after + 1 + i];
-        CHECK(resumed_steps[i].step == expected.step);
-        CHECK(std::memcmp(&resumed_steps[i].energy, &expected.energy, sizeof(double)) == 0);
-        CHECK(std::memcmp(&resumed_steps[i].residual, &expected.residual, sizeof(double)) == 0);
-      }
-      CHECK(r.ids() == p.ids());
-      CHECK(same_bits(r.positions(), p.positions()));
-      CHECK(same_bits(r.forces(), p.forces()));
-      CHECK(resumed.boundary().time() == whole.boundary().time());
-      // the box must be where the resumed step says, or the resume is refused
-      gm::aqs_options wrong = resume;
-      wrong.first_step += 1;
-      auto again = make();
-      particles<double, 2> t;
-      io::restore_system(c, again, t);
-      CHECK_THROWS_WITH_AS(
-          gm::aqs(again, t, steps_per_cycle, 1, solver, criteria, gm::no_aqs_observer{}, wrong),
-          doctest::Contains("needs the box at t = "), invalid_input);
+    REQUIRE(run_cycles(statics, whole, p, 1, record(whole_steps)).status ==
+            run_status::completed);
+
+    auto q = s.p;
+    auto first = make();
+    run_state state;
+    auto checkpoint = [&](const auto& sys, const auto& particles, const step_info& info) {
+      if (info.step < stop_after) return observer_action::proceed;
+      io::checkpoint c;
+      io::save_system(c, sys, particles);
+      c.put_array<std::uint64_t>("run.state", {std::uint64_t(state.phase), state.step,
+                                               state.cycle, state.samples});
+      c.put_value<double>("run.start_time", state.start_time);
+      c.save(file.string());
+      return observer_action::stop;
+    };
+    run_cycles(statics, first, q, 1, state, checkpoint);
+
+    const auto c = io::checkpoint::load(file.string());
+    auto resumed = make();
+    particles<double, 2> r;
+    io::restore_system(c, resumed, r);
+    const auto counters = c.array<std::uint64_t>("run.state", 4);
+    run_state restored;
+    restored.phase = run_phase(counters[0]);
+    restored.step = counters[1];
+    restored.cycle = counters[2];
+    restored.samples = counters[3];
+    restored.start_time = c.value<double>("run.start_time");
+    CHECK(restored.phase == run_phase::cycling);
+    CHECK(restored.step == stop_after);
+    std::vector<step_record> resumed_steps;
+    const auto result = run_cycles(statics, resumed, r, 1, restored, record(resumed_steps));
+    CHECK(result.status == run_status::completed);
+    REQUIRE(resumed_steps.size() == steps_per_cycle - stop_after);
+    for (std::size_t i = 0; i < resumed_steps.size(); ++i) {
+      const auto& expected = whole_steps[stop_after + 1 + i];
+      CHECK(resumed_steps[i].step == expected.step);
+      CHECK(std::memcmp(&resumed_steps[i].energy, &expected.energy, sizeof(double)) == 0);
+      CHECK(std::memcmp(&resumed_steps[i].residual, &expected.residual, sizeof(double)) == 0);
     }
+    CHECK(r.ids() == p.ids());
+    CHECK(same_bits(r.positions(), p.positions()));
+    CHECK(same_bits(r.forces(), p.forces()));
+    CHECK(resumed.boundary().time() == whole.boundary().time());
   }
   std::filesystem::remove(file);
 }

@@ -640,9 +640,9 @@ std::string type_name() {
 }  // namespace detail
 
 /// The parameters of a system that a restored state depends on: dimension, scalar type, the
-/// law's type and coefficients, background friction, dashpot velocity, energy tracking, the box's
-/// drive and protocol type, the search's type and skin. (Threads may differ: results do not
-/// depend on them.)
+/// law's type and coefficients, background friction, dashpot velocity, energy tracking, the
+/// kernel's force partitions (they fix the order of the force sums), the box's drive and protocol
+/// type, the search's type and skin. (Threads may differ: results do not depend on them.)
 template <class System>
 parameter_list describe_system(const System& sys) {
   using Law = typename System::law_type;
@@ -667,6 +667,8 @@ parameter_list describe_system(const System& sys) {
   out.emplace_back("dashpot",
                    sys.options().dashpot == dashpot_velocity::full ? "full" : "peculiar");
   out.emplace_back("track_energy", sys.options().track_energy ? "true" : "false");
+  if constexpr (requires { sys.options().force_partitions; })
+    out.emplace_back("force_partitions", granum::detail::concat(sys.options().force_partitions));
   out.emplace_back("boundary", detail::type_name<typename System::boundary_type>());
   out.emplace_back("search", detail::type_name<typename System::search_type>());
   if constexpr (requires { sys.search().options().skin_fraction; }) {
