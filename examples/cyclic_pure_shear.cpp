@@ -119,8 +119,8 @@ config parse(int argc, char** argv) {
              "write OUTPUT/checkpoint.bin atomically every this many steps (statics: strain steps; "
              "0: only on SIGINT/SIGTERM, which write one and stop)", 0, many * many);
   cl.text("--restart", c.restart,
-          "resume from this checkpoint, the outputs cut back to it; flags as the run's but --threads, "
-          "--quiet, --no-plots, --checkpoint-every, --cycles", "none");
+          "resume from this checkpoint, the outputs cut back to it; flags as the run's but "
+          "--threads, --quiet, --no-plots, --checkpoint-every, --cycles", "none");
   if (!cl.parse(argc, argv)) std::exit(0);
   c.flags = cl.values({"--restart"});
 
@@ -175,9 +175,9 @@ int run(const config& c) {
 
   std::optional<io::checkpoint> saved;  // a restart's, its flags checked before anything is written
   if (!c.restart.empty())
-    saved = load_for_restart(c.restart, c.flags,
-                             {"--threads", "--quiet", "--no-plots", "--checkpoint-every", "--cycles"},
-                             "flag");
+    saved = load_for_restart(
+        c.restart, c.flags,
+        {"--threads", "--quiet", "--no-plots", "--checkpoint-every", "--cycles"}, "flag");
 
   // 1. the packing (a restart: the particles come with the system's state below)
   particles<S, D> p;
@@ -233,7 +233,7 @@ int run(const config& c) {
   run_state state;
   if (saved) io::restore_system(*saved, sys, p), state = load_run_state(*saved);
   // the input and the protocol are valid: only now is anything written
-  output_directory out = saved ? output_directory(c.output, load_output_lengths(*saved))
+  output_directory out = saved ? output_directory(c.output, load_output_lengths(*saved, c.output))
                                : output_directory(c.output);
   if (c.moduli && !saved) {  // moduli.json: B and G (SPEC §3) at the packing's energy minimum
     const auto m = minimize::relaxed_moduli(contact::linear_spring_dashpot<double>{k, 0.0}, lengths,

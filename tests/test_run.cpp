@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include <granum/run/checkpoint.hpp>
 #include <granum/run/dynamics.hpp>
 #include <granum/run/observers.hpp>
 #include <granum/run/output.hpp>
@@ -35,6 +36,12 @@ auto sheared_system(const vec<double, D>& lengths, double cycle) {
                                  damping::background_friction<double>(0.02));
 }
 
+/// 100 disks on a jittered lattice in a box a little smaller than the lattice (in contact).
+auto small_lattice(unsigned seed) {
+  return testing::lattice_packing<double, 2>(10, r0, 0.02, 0.05, 0.05, 0.02, seed);
+}
+const vec<double, 2> small_box = testing::cube<2>(10 * 2 * r0 * 0.98);
+
 fs::path scratch(const std::string& name) {
   const auto dir = fs::temp_directory_path() / ("granum_test_run_" + name);
   fs::remove_all(dir);
@@ -51,8 +58,8 @@ std::string contents(const fs::path& path) {
 
 TEST_CASE("a cyclic run resumed from its state and cut-back outputs writes what a whole run does") {
   constexpr int D = 2;
-  const auto start = testing::lattice_packing<double, D>(10, r0, 0.02, 0.05, 0.05, 0.02, 11);
-  const vec<double, D> lengths = testing::cube<D>(10 * 2 * r0 * 0.98);
+  const auto start = small_lattice(11);
+  const vec<double, D> lengths = small_box;
   const double dt = 1e-5;
   const std::size_t per_cycle = 400, cycles = 2;
   const dynamics<> protocol{dt, per_cycle, 20};
@@ -139,6 +146,71 @@ TEST_CASE("a cyclic run resumed from its state and cut-back outputs writes what 
   output_directory out(part, too_long);
   CHECK_THROWS_WITH_AS(out.open("trace.csv"), doctest::Contains("fewer than the"), run_error);
   CHECK_THROWS_WITH_AS(out.open("other.csv"), doctest::Contains("no recorded length"), run_error);
+}
+
+TEST_CASE("a run resumed from a checkpoint file written between samples ends as a whole run") {
+  const std::size_t per_cycle = 400, cycles = 1;
+  const double dt = 1e-5;
+  constexpr int D = 2;
+  const auto start = small_lattice(5);
+  const dynamics<> protocol{dt, per_cycle, 20};  // a sample every 20 steps
+  const trace_options options{2 * r0, 20.0};
+  const io::parameter_list parameters{{"dt", "1e-5"}, {"cycles", "1"}};
+  auto whole_run = [&](const fs::path& dir, std::size_t every) {
+    auto p = start;
+    auto sys = sheared_system<D>(small_box, double(per_cycle) * dt);
+    output_directory out(dir);
+    trace_recorder<D> trace(out, options);
+    energy_balance balance;
+    run_state state;
+    checkpoint_writer writer((dir / "checkpoint.bin").string(), every, parameters, state, out,
+                             [&](io::checkpoint& c) { save_accumulated(c, trace, balance); });
+    auto stop = [&](const auto&, const auto&, const step_info& info) {
+      return every && info.step == 300 ? observer_action::stop : observer_action::proceed;
+    };
+    const auto r = run_cycles(protocol, sys, p, cycles, state, trace, balance, stop, writer);
+    out.close();
+    return std::pair{r, writer.written};
+  };
+  const auto whole = scratch("file_whole"), part = scratch("file_part");
+  CHECK(whole_run(whole, 0).first.status == run_status::completed);
+  // every 190 steps: one checkpoint, at step 190, between the samples of steps 180 and 200; the
+  // run goes on to step 300 and stops
+  const auto [stopped, written] = whole_run(part, 190);
+  CHECK(stopped.status == run_status::stopped);
+  CHECK(written == 1);
+
+  const auto c = io::checkpoint::load((part / "checkpoint.bin").string());
+  io::check_parameters(c.parameters("run.parameters"), parameters);
+  auto sys = sheared_system<D>(small_box, double(per_cycle) * dt);
+  particles<double, D> p;
+  io::restore_system(c, sys, p);
+  run_state state = load_run_state(c);
+  CHECK(state.step == 190);
+  CHECK(state.samples == 190 / 20 + 1);
+  {
+    CHECK_THROWS_WITH_AS(load_output_lengths(c, part / "elsewhere"),
+                         doctest::Contains("cannot be resumed"), invalid_input);
+    output_directory out(part, load_output_lengths(c, part));
+    trace_recorder<D> trace(out, options);
+    energy_balance balance;
+    restore_accumulated(c, trace, balance);
+    const auto r = run_cycles(protocol, sys, p, cycles, state, trace, balance);
+    CHECK(r.status == run_status::completed);
+    CHECK(r.steps == per_cycle);
+    out.close();
+  }
+  CHECK(contents(part / "trace.csv") == contents(whole / "trace.csv"));
+
+  // a phase the driver does not know and an output name that leaves the directory are refused
+  io::checkpoint bad;
+  bad.put_array<std::uint64_t>("run.state.counters", {7, 0, 0, 0, 0, 0, 0, 0});
+  bad.put_strings("run.outputs.names", {"../trace.csv"});
+  bad.put_array<std::uint64_t>("run.outputs.bytes", {10});
+  CHECK_THROWS_WITH_AS(load_run_state(bad), doctest::Contains("unknown run phase 7"),
+                       invalid_input);
+  CHECK_THROWS_WITH_AS(load_output_lengths(bad), doctest::Contains("not a file name"),
+                       invalid_input);
 }
 
 TEST_CASE_TEMPLATE("the contact network's rows give back the contact stress", T,

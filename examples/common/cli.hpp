@@ -255,8 +255,8 @@ class command_line {
 };
 
 /// The body of a program's main: returns body()'s status; a usage_error or a
-/// granum::parameter_conflict prints "program: message" and returns 64, any other exception prints "program: message" and
-/// returns 1.
+/// granum::parameter_conflict prints "program: message" and returns 64, any other exception
+/// prints "program: message" and returns 1.
 template <class Body>
 int run_program(const char* program, Body&& body) {
   try {

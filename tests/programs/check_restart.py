@@ -110,6 +110,12 @@ def main():
         check(r.returncode != 0 and "bad.bin" in r.stderr and "Traceback" not in r.stderr,
               f"a checkpoint {what} is refused with a message (exit {r.returncode}: "
               f"{r.stderr.strip()[-160:]})")
+    cycles_csv = os.path.join(mid, "cycles.csv")
+    os.rename(cycles_csv, cycles_csv + ".away")
+    r = run(program, *base, "--cycles", "2", "--output", mid, "--restart", ckpt, *quiet)
+    check(r.returncode != 0 and "cycles.csv" in r.stderr,
+          f"a restart with an output missing is refused naming it ({r.stderr.strip()[-160:]})")
+    os.rename(cycles_csv + ".away", cycles_csv)
     check(read(os.path.join(mid, "trace.csv")) == trace_before,
           "a refused restart leaves trace.csv as it was")
 

@@ -21,6 +21,7 @@
 // call run_cycles with the restored state: it does not prepare the system again.
 
 #include <csignal>
+#include <filesystem>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -75,8 +76,10 @@ inline void save_output_lengths(io::checkpoint& c, const std::vector<output_leng
   c.put_array<std::uint64_t>("run.outputs.bytes", bytes);
 }
 
-/// The lengths save_output_lengths saved; refuses a name that is not a plain file name.
-inline std::vector<output_length> load_output_lengths(const io::checkpoint& c) {
+/// The lengths save_output_lengths saved; refuses a name that is not a plain file name and, with
+/// `dir` given, a file of dir that is missing or shorter than recorded (before any is cut back).
+inline std::vector<output_length> load_output_lengths(const io::checkpoint& c,
+                                                      const std::filesystem::path& dir = {}) {
   const auto names = c.strings("run.outputs.names");
   const auto bytes = c.array<std::uint64_t>("run.outputs.bytes", names.size());
   std::vector<output_length> out;
@@ -85,6 +88,12 @@ inline std::vector<output_length> load_output_lengths(const io::checkpoint& c) {
         names[k].find_first_of("/\\") != std::string::npos)
       c.refuse_section("run.outputs.names", "names '" + names[k] + "', not a file name");
     out.push_back({names[k], bytes[k]});
+    std::error_code error;
+    const auto size = std::filesystem::file_size(dir / names[k], error);
+    if (!dir.empty() && (error || size < bytes[k]))
+      throw invalid_input(detail::concat(c.source(), ": output ", (dir / names[k]).string(),
+                                         " cannot be resumed: it holds ", error ? 0 : size,
+                                         " bytes, fewer than the ", bytes[k], " recorded"));
   }
   return out;
 }
