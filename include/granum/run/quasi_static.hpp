@@ -9,7 +9,8 @@
 //
 // Protocol time is only a parameter of the box path here: step k puts the box at t₀ + k T/K, T
 // the protocol's period (one cycle; for linear_ramp, its duration), t₀ the box's clock when the
-// run starts. Statics have no rate: after each affine step the box is held (zero strain rate) and
+// run starts. A resumed run (state cycling after step k) continues at step k + 1 without the
+// initial minimisation; the box must be where step k left it (at t₀ + k T/K), or it is refused. Statics have no rate: after each affine step the box is held (zero strain rate) and
 // the velocities are zero, so observers that read contact forces (stress) see the conservative
 // forces only. p.forces() holds the conservative forces after every step.
 //
@@ -54,6 +55,14 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
   detail::check_resume(state, total);
   if (state.phase == run_phase::not_started) state.start_time = sys.boundary().time();
   const double t0 = state.start_time;
+  const auto time_of = [&](std::size_t k) {
+    return t0 + period * double(k) / double(per_cycle);
+  };
+  if (state.phase != run_phase::not_started && sys.boundary().time() != time_of(state.step)) {
+    throw invalid_input(detail::concat("resuming after strain step ", state.step,
+                                       " needs the box at t = ", time_of(state.step),
+                                       ", but it is at t = ", sys.boundary().time()));
+  }
   const std::size_t first = state.phase == run_phase::not_started ? 0 : state.step + 1;
   state.phase = run_phase::cycling;
   run_result result;
@@ -69,10 +78,7 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
     return result;
   };
   for (std::size_t k = first; k <= total; ++k) {
-    if (k > 0) {
-      const double t = t0 + period * double(k) / double(per_cycle);
-      sys.advance_to(t, p);
-    }
+    if (k > 0) sys.advance_to(time_of(k), p);
     for (auto& v : p.velocities()) v.setZero();
     sys.boundary().hold();
     const minimize_result r = minimize::minimize(sys, p, protocol.solver, protocol.criteria);
