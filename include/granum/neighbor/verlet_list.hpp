@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "granum/core/error.hpp"
+#include "granum/neighbor/cell_grid.hpp"
 #include "granum/neighbor/image_shift.hpp"
 #include "granum/neighbor/pair_table.hpp"
 
@@ -247,18 +248,14 @@ class verlet_list {
       x[i] = box.wrap(x[i]);
     }
 
-    // cells of side >= r_list
-    std::array<int, D> cells{};
-    bool use_cells = true;
-    // at most about 4 cells per particle in all (and no int overflow for a huge, sparse box)
+    // cells of side >= r_list, at most about 4 per particle in all (and no int overflow for a
+    // huge, sparse box)
     const double cell_limit = std::pow(4.0 * double(std::max<std::size_t>(x.size(), 1)), 1.0 / D);
-    for (int a = 0; a < D; ++a) {
-      cells[a] = std::max(1, int(std::min(std::floor(l[a] / range_), cell_limit)));
-      if (cells[a] < 3) use_cells = false;
-    }
+    const cell_grid<D> grid(l, range_, cell_limit);
+    const bool use_cells = grid.covers_neighbors();
     const std::size_t n = x.size();
     if (use_cells) {
-      bin(x, l, cells);
+      bin(x, grid);
       if (options_.sort_particles) {
         order_.resize(n);
         std::iota(order_.begin(), order_.end(), 0u);
@@ -267,7 +264,7 @@ class verlet_list {
         });
         p.permute(order_);
         ++reorders_;
-        bin(x, l, cells);
+        bin(x, grid);
       }
     }
 
@@ -281,23 +278,13 @@ class verlet_list {
     };
     for (std::size_t i = 0; i < n; ++i) {
       if (use_cells) {
-        const auto ci = cell_coordinates(x[i], l, cells);
-        std::array<int, D> o;
-        o.fill(-1);
-        while (true) {
-          int flat = 0;
-          for (int a = D - 1; a >= 0; --a) {
-            const int c = (ci[a] + o[a] + cells[a]) % cells[a];
-            flat = flat * cells[a] + c;
-          }
-          for (std::uint32_t k = cell_start_[flat]; k < cell_start_[flat + 1]; ++k) {
+        grid.for_each_neighbor(grid.cell_of(x[i]), [&](std::size_t cell) {
+          for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
             const std::uint32_t j = cell_members_[k];
             if (j > i) consider(i, j);
           }
-          int a = 0;
-          while (a < D && ++o[a] > 1) o[a++] = -1;
-          if (a == D) break;
-        }
+          return true;
+        });
       } else {
         for (std::size_t j = i + 1; j < n; ++j) consider(i, j);
       }
@@ -332,25 +319,13 @@ class verlet_list {
   const std::vector<std::uint32_t>& neighbors() const noexcept { return table_.seconds(); }
 
  private:
-  static std::array<int, D> cell_coordinates(const vec<double, D>& x, const vec<double, D>& l,
-                                             const std::array<int, D>& cells) {
-    std::array<int, D> c;
-    for (int a = 0; a < D; ++a) c[a] = std::min(cells[a] - 1, int(x[a] / l[a] * cells[a]));
-    return c;
-  }
-
-  void bin(const std::vector<vec<double, D>>& x, const vec<double, D>& l,
-           const std::array<int, D>& cells) {
-    int total = 1;
-    for (int a = 0; a < D; ++a) total *= cells[a];
-    cell_start_.assign(std::size_t(total) + 1, 0);
+  void bin(const std::vector<vec<double, D>>& x, const cell_grid<D>& grid) {
+    cell_start_.assign(grid.count() + 1, 0);
     cell_of_.resize(x.size());
     for (std::size_t i = 0; i < x.size(); ++i) {
-      const auto c = cell_coordinates(x[i], l, cells);
-      int flat = 0;
-      for (int a = D - 1; a >= 0; --a) flat = flat * cells[a] + c[a];
-      cell_of_[i] = std::uint32_t(flat);
-      ++cell_start_[flat + 1];
+      const std::size_t cell = grid.flat_cell_of(x[i]);
+      cell_of_[i] = std::uint32_t(cell);
+      ++cell_start_[cell + 1];
     }
     std::partial_sum(cell_start_.begin(), cell_start_.end(), cell_start_.begin());
     cell_members_.resize(x.size());

@@ -25,6 +25,7 @@
 #include "granum/damping/background_friction.hpp"
 #include "granum/integrate/integrate.hpp"
 #include "granum/integrate/velocity_verlet.hpp"
+#include "granum/neighbor/cell_grid.hpp"
 #include "granum/neighbor/verlet_list.hpp"
 #include "granum/observe/measures.hpp"
 #include "granum/particle_system.hpp"
@@ -171,55 +172,35 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
   std::vector<std::size_t> order(radii.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return radii[a] > radii[b]; });
-  const double cell = 2.0 * o.max_radius;
-  const int cells = std::max(1, int(side0 / cell));
-  const double cell_size = side0 / cells;
-  std::vector<std::vector<std::uint32_t>> grid(std::size_t(std::pow(cells, D)));
+  const neighbor::cell_grid<D> grid(lengths0, 2.0 * o.max_radius, 1e9);
+  std::vector<std::vector<std::uint32_t>> members(grid.count());
   std::vector<vec<double, D>> x(radii.size());
   boundary::periodic_box<D> insertion_box(lengths0);
-  auto cell_of = [&](const vec<double, D>& p) {
-    std::array<int, D> c;
-    for (int a = 0; a < D; ++a) c[a] = std::min(cells - 1, int(p[a] / cell_size));
-    return c;
-  };
-  auto flat = [&](std::array<int, D> c) {
-    std::size_t f = 0;
-    for (int a = D - 1; a >= 0; --a)
-      f = f * std::size_t(cells) + std::size_t((c[a] + cells) % cells);
-    return f;
-  };
   const std::size_t max_attempts = 100000;
   for (std::size_t k : order) {
     bool placed = false;
     for (std::size_t attempt = 0; attempt < max_attempts && !placed; ++attempt) {
       vec<double, D> p;
       for (int a = 0; a < D; ++a) p[a] = side0 * uniform01();
-      const auto c = cell_of(p);
       bool free = true;
-      std::array<int, D> off;
-      off.fill(-1);
-      while (free) {
-        std::array<int, D> n;
-        for (int a = 0; a < D; ++a) n[a] = c[a] + off[a];
-        for (std::uint32_t j : grid[flat(n)]) {
-          const double reach = radii[k] + radii[j];
-          if (insertion_box.minimum_image(p - x[j]).squaredNorm() < reach * reach) {
-            free = false;
-            break;
-          }
-        }
-        int a = 0;
-        while (a < D && ++off[a] > 1) off[a++] = -1;
-        if (a == D || cells < 3) break;
-      }
-      if (cells < 3 && free) {  // tiny boxes: check every particle placed so far
-        for (auto& cellv : grid)
-          for (std::uint32_t j : cellv)
-            if (insertion_box.minimum_image(p - x[j]).norm() < radii[k] + radii[j]) free = false;
+      auto overlaps = [&](std::uint32_t j) {
+        const double reach = radii[k] + radii[j];
+        return insertion_box.minimum_image(p - x[j]).squaredNorm() < reach * reach;
+      };
+      if (grid.covers_neighbors()) {
+        grid.for_each_neighbor(grid.cell_of(p), [&](std::size_t cell) {
+          for (std::uint32_t j : members[cell])
+            if (overlaps(j)) free = false;
+          return free;
+        });
+      } else {  // tiny boxes: check every particle placed so far
+        for (auto& cell : members)
+          for (std::uint32_t j : cell)
+            if (overlaps(j)) free = false;
       }
       if (free) {
         x[k] = p;
-        grid[flat(c)].push_back(std::uint32_t(k));
+        members[grid.flat_cell_of(p)].push_back(std::uint32_t(k));
         placed = true;
       }
     }
