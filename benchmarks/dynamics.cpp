@@ -141,12 +141,9 @@ void list_build(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
 }
 
-template <class S, int D>
-void step(benchmark::State& state) {
-  const auto& pk = packing_of<S, D>(state.range(0));
-  auto p = pk.particles;
-  auto sys = seed_system(pk, seed_law<S>(), damping::background_friction<S>(S(0.0294)),
-                         state.range(1) != 0, int(state.range(2)));
+/// The benchmark's loop over velocity-Verlet steps of the seed's time step from a prepared system.
+template <class System, class Particles>
+void time_steps(benchmark::State& state, System& sys, Particles& p) {
   sys.prepare(p);
   const double dt = 1.3e-5;
   double t = 0;
@@ -156,6 +153,15 @@ void step(benchmark::State& state) {
     t += dt;
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
+}
+
+template <class S, int D>
+void step(benchmark::State& state) {
+  const auto& pk = packing_of<S, D>(state.range(0));
+  auto p = pk.particles;
+  auto sys = seed_system(pk, seed_law<S>(), damping::background_friction<S>(S(0.0294)),
+                         state.range(1) != 0, int(state.range(2)));
+  time_steps(state, sys, p);
   state.counters["threads"] = sys.threads_for(p.size());
   state.counters["builds"] = double(sys.search().rebuild_count());
 }
@@ -176,15 +182,7 @@ void step_order(benchmark::State& state) {
                       boundary::periodic_box<2, shear<2>>(shear<2>(pk.box_lengths, {0.001, 0.05})),
                       neighbor::verlet_list<2>(list), damping::background_friction<double>(0.0294),
                       o);
-  sys.prepare(p);
-  const double dt = 1.3e-5;
-  double t = 0;
-  velocity_verlet stepper;
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(stepper.do_step(sys, p, t, dt));
-    t += dt;
-  }
-  state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
+  time_steps(state, sys, p);
 }
 
 /// The step of the seed scene written by hand over raw arrays (2D, double): kick and drift, the

@@ -446,23 +446,6 @@ TEST_CASE("check_parameters names the first conflicting parameter") {
       doctest::Contains("'seed' is '1' here but missing from the checkpoint"), invalid_input);
 }
 
-TEST_CASE("output files are truncated to the lengths a checkpoint recorded") {
-  const fs::path trace = scratch("trace.csv"), cycles = scratch("cycles.csv");
-  std::ofstream(trace) << "step,p\n0,1\n";
-  std::ofstream(cycles) << "cycle\n";
-  io::checkpoint c;
-  io::put_file_lengths(c, "outputs", {trace.string(), cycles.string()});
-  std::ofstream(trace, std::ios::app) << "1,2\n2,3\n";  // rows after the checkpoint
-  const auto paths = io::truncate_to_recorded_lengths(c, "outputs");
-  CHECK(paths.size() == 2);
-  CHECK(fs::file_size(trace) == 11);
-  CHECK(fs::file_size(cycles) == 6);
-  std::ofstream(cycles, std::ios::trunc) << "";
-  CHECK_THROWS_WITH_AS(io::truncate_to_recorded_lengths(c, "outputs"),
-                       doctest::Contains("fewer than the 6 recorded"), invalid_input);
-  CHECK(fs::file_size(trace) == 11);
-}
-
 namespace {
 std::string file_bytes(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);

@@ -83,6 +83,14 @@
 #else
 #define GRANUM_IVDEP
 #endif
+// GRANUM_PAIR_SIMD: the vector pair loop with its flows summed in the loop, in vector lanes (an
+// OpenMP simd reduction: one order of summation per binary, whatever the thread count). Without
+// OpenMP the loop writes each pair's flows and sums them after it, in pair order.
+#if defined(_OPENMP)
+#define GRANUM_PAIR_SIMD 1
+#else
+#define GRANUM_PAIR_SIMD 0
+#endif
 
 namespace granum {
 
@@ -734,14 +742,21 @@ class particle_system {
     const std::uint32_t* __restrict first = table.first();
     const std::uint32_t* __restrict second = table.second();
     S* __restrict row_force = pair_force_.data();
+#if !GRANUM_PAIR_SIMD
     double* __restrict pair_dashpot = pair_dashpot_.data();
     double* __restrict pair_box = pair_box_.data();
+#endif
     const pair_frame frame = this->frame();
     const Law law = law_;
     const S limit = S(divergence_overlap);
     int excessive = 0;
+    double dashpot = 0, box_power = 0;
     // the loop writes only the pair fields, which nothing in it reads
+#if GRANUM_PAIR_SIMD
+#pragma omp simd reduction(+ : dashpot, box_power) reduction(| : excessive)
+#else
     GRANUM_IVDEP
+#endif
     for (std::size_t k = begin; k < end; ++k) {
       const std::size_t i = first[k], j = second[k];
       auto g = nearest_pair_geometry<S, D>(x, i, j, frame.l, frame.inverse_l, radius[i], radius[j]);
@@ -752,17 +767,25 @@ class particle_system {
       const S f = on * r.force;
       for (int a = 0; a < D; ++a) row_force[k * D + a] = f * g.normal[a];
       if constexpr (Track) {
-        pair_dashpot[k] = double(on * r.dashpot_force) * double(r.overlap_rate);
-        pair_box[k] = -double(on * r.box_force) * double(r.affine_velocity);
+        const double dashpot_k = double(on * r.dashpot_force) * double(r.overlap_rate);
+        const double box_k = -double(on * r.box_force) * double(r.affine_velocity);
+#if GRANUM_PAIR_SIMD
+        dashpot += dashpot_k;
+        box_power += box_k;
+#else
+        pair_dashpot[k] = dashpot_k;
+        pair_box[k] = box_k;
+#endif
       }
     }
-    double dashpot = 0, box_power = 0;
+#if !GRANUM_PAIR_SIMD
     if constexpr (Track) {
       for (std::size_t k = begin; k < end; ++k) {
         dashpot += pair_dashpot[k];
         box_power += pair_box[k];
       }
     }
+#endif
     block_dashpot_[b] = dashpot;
     block_box_[b] = box_power;
     block_excessive_[b] = char(excessive != 0);
@@ -856,8 +879,10 @@ class particle_system {
     const std::size_t blocks = detail::block_count(n, particle_block);
 #if GRANUM_VECTOR_PAIRS
     pair_force_.resize(pairs().size() * std::size_t(dimension));
+#if !GRANUM_PAIR_SIMD
     pair_dashpot_.resize(pairs().size());
     pair_box_.resize(pairs().size());
+#endif
 #endif
     partial_force_.resize(partition_count(blocks) - 1);
     for (auto& f : partial_force_) f.resize(n * std::size_t(dimension));
@@ -883,7 +908,7 @@ class particle_system {
   std::vector<char> moved_;
   std::vector<scalar_type> pair_force_;
   std::vector<std::vector<scalar_type>> partial_force_;
-  std::vector<double> pair_dashpot_, pair_box_;
+  std::vector<double> pair_dashpot_, pair_box_;  // without GRANUM_PAIR_SIMD
   std::vector<double> block_dashpot_, block_box_, block_background_;
   std::vector<char> block_excessive_;
 };

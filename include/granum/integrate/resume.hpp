@@ -10,7 +10,6 @@
 // k + 1, k + 2, ... at exactly the times of the uninterrupted run, without preparing: the forces
 // in p and the system's state are those the last step left (or a restore() put back).
 
-#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
@@ -47,25 +46,12 @@ requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>
   result.time = clock.time();
   for (std::size_t done = 0; done < steps; ++done) {
     const std::uint64_t n = clock.step;
-    const double t = clock.time_of(n), t_next = clock.time_of(n + 1);
-    const double kinetic = stepper.do_step(sys, p, t, t_next - t);
+    const bool stable = detail::guarded_step(stepper, sys, p, clock.origin, clock.dt, n, result);
     clock.step = n + 1;
-    result.steps = done + 1;
-    result.time = t_next;
-    const char* unstable = !std::isfinite(kinetic)         ? "the kinetic energy is not finite"
-                           : sys.flows().excessive_overlap ? "an overlap exceeded the limit"
-                                                           : nullptr;
-    if (unstable) {
-      result.status = run_status::diverged;
-      result.message = detail::concat("the run went unstable at step ", clock.step,
-                                      " (t = ", t_next, " s): ", unstable);
-      return result;
-    }
-    [[maybe_unused]] const step_info info{std::size_t(clock.step), t_next, clock.dt};
-    bool stop = false;
-    ((stop = (detail::call_observer(observers, sys, p, info) == observer_action::stop) || stop),
-     ...);
-    if (stop) {
+    result.steps = done + 1;  // guarded_step counts the run's steps; this call's are reported
+    if (!stable) return result;
+    if (detail::notify(sys, p, step_info{std::size_t(clock.step), result.time, clock.dt},
+                       observers...)) {
       result.status = run_status::stopped;
       result.message = detail::concat("stopped by an observer at step ", clock.step);
       return result;

@@ -584,45 +584,6 @@ inline void check_parameters(const parameter_list& saved, const parameter_list& 
   }
 }
 
-/// The lengths of files (the outputs a run has written so far), recorded in the sections
-/// NAME.paths (strings) and NAME.bytes (uint64). Flush the files first.
-inline void put_file_lengths(checkpoint& c, const std::string& name,
-                             const std::vector<std::string>& paths) {
-  std::vector<std::uint64_t> lengths;
-  for (const auto& path : paths) {
-    std::error_code error;
-    const auto size = std::filesystem::file_size(path, error);
-    if (error)
-      throw run_error(
-          granum::detail::concat("cannot record the length of '", path, "': ", error.message()));
-    lengths.push_back(std::uint64_t(size));
-  }
-  c.put_strings(name + ".paths", paths);
-  c.put_array<std::uint64_t>(name + ".bytes", lengths);
-}
-
-/// Cuts every file recorded by put_file_lengths back to its recorded length (what a restarted run
-/// does before it appends to its outputs); returns the paths. Refuses, before it changes any
-/// file, one that is missing or shorter than recorded (it lost what the checkpoint counts on).
-inline std::vector<std::string> truncate_to_recorded_lengths(const checkpoint& c,
-                                                             const std::string& name) {
-  const auto paths = c.strings(name + ".paths");
-  const auto lengths = c.array<std::uint64_t>(name + ".bytes", paths.size());
-  for (std::size_t k = 0; k < paths.size(); ++k) {
-    std::error_code error;
-    const auto size = std::filesystem::file_size(paths[k], error);
-    if (error)
-      throw invalid_input(granum::detail::concat(c.source(), ": output '", paths[k],
-                                                 "' cannot be resumed: ", error.message()));
-    if (size < lengths[k])
-      throw invalid_input(granum::detail::concat(c.source(), ": output '", paths[k], "' has ", size,
-                                                 " bytes, fewer than the ", lengths[k],
-                                                 " recorded"));
-  }
-  for (std::size_t k = 0; k < paths.size(); ++k) std::filesystem::resize_file(paths[k], lengths[k]);
-  return paths;
-}
-
 // ---- particle systems ----
 
 namespace detail {
