@@ -617,6 +617,13 @@ class particle_system {
     }
   }
 
+  /// A partition's fields of one block's pairs in the vector pair loop: f_k n_k, and without
+  /// GRANUM_PAIR_SIMD the flows (unused by the scalar loop).
+  struct pair_scratch {
+    std::vector<scalar_type> force;
+    std::vector<double> dashpot, box;
+  };
+
   /// Pass 1 on the pairs whose first particle is in block b: the geometry and the law's force
   /// f_k n_k of every pair and the block's flows. Scatter (one thread): added to F_i and
   /// subtracted from F_j in increasing k; otherwise written in row order and in column order for
@@ -626,7 +633,8 @@ class particle_system {
   /// apart and distributes at once. Either way one binary runs one arithmetic for any number of
   /// threads, so that the sums agree to the bit.
   template <bool Track, bool DashpotFull>
-  void pair_pass(const particles_type& p, std::size_t b, scalar_type* __restrict force) {
+  void pair_pass(const particles_type& p, std::size_t b, scalar_type* __restrict force,
+                 [[maybe_unused]] pair_scratch& scratch) {
     using S = scalar_type;
     constexpr int D = dimension;
     const auto& table = pairs();
@@ -637,12 +645,12 @@ class particle_system {
     const std::uint32_t* first = table.first();
     const std::uint32_t* second = table.second();
 #if GRANUM_VECTOR_PAIRS
-    pair_forces<Track, DashpotFull>(p, b, begin, end);
-    const S* __restrict row_force = pair_force_.data();
+    pair_forces<Track, DashpotFull>(p, b, begin, end, scratch);
+    const S* __restrict row_force = scratch.force.data();
     for (std::size_t k = begin; k < end; ++k) {
       for (int a = 0; a < D; ++a) {
-        force[std::size_t(first[k]) * D + a] += row_force[k * D + a];
-        force[std::size_t(second[k]) * D + a] -= row_force[k * D + a];
+        force[std::size_t(first[k]) * D + a] += row_force[(k - begin) * D + a];
+        force[std::size_t(second[k]) * D + a] -= row_force[(k - begin) * D + a];
       }
     }
 #else
@@ -732,7 +740,8 @@ class particle_system {
   /// pair is resolved under its nearest image, and a pair apart gets the law at zero overlap
   /// multiplied by 0 (arithmetic on every pair: no branch, no masked load).
   template <bool Track, bool DashpotFull>
-  void pair_forces(const particles_type& p, std::size_t b, std::size_t begin, std::size_t end) {
+  void pair_forces(const particles_type& p, std::size_t b, std::size_t begin, std::size_t end,
+                   pair_scratch& scratch) {
     using S = scalar_type;
     constexpr int D = dimension;
     const auto& table = pairs();
@@ -741,10 +750,11 @@ class particle_system {
     const S* __restrict radius = p.radii().data();
     const std::uint32_t* __restrict first = table.first();
     const std::uint32_t* __restrict second = table.second();
-    S* __restrict row_force = pair_force_.data();
+    // the scratch holds block b's pairs: pair k at k − begin
+    S* __restrict row_force = scratch.force.data();
 #if !GRANUM_PAIR_SIMD
-    double* __restrict pair_dashpot = pair_dashpot_.data();
-    double* __restrict pair_box = pair_box_.data();
+    double* __restrict pair_dashpot = scratch.dashpot.data();
+    double* __restrict pair_box = scratch.box.data();
 #endif
     const pair_frame frame = this->frame();
     const Law law = law_;
@@ -765,7 +775,7 @@ class particle_system {
       g.overlap = g.touching ? g.overlap : S(0);
       const auto r = respond<Track, DashpotFull>(law, g, v, i, j, frame, radius[i], radius[j]);
       const S f = on * r.force;
-      for (int a = 0; a < D; ++a) row_force[k * D + a] = f * g.normal[a];
+      for (int a = 0; a < D; ++a) row_force[(k - begin) * D + a] = f * g.normal[a];
       if constexpr (Track) {
         const double dashpot_k = double(on * r.dashpot_force) * double(r.overlap_rate);
         const double box_k = -double(on * r.box_force) * double(r.affine_velocity);
@@ -773,14 +783,14 @@ class particle_system {
         dashpot += dashpot_k;
         box_power += box_k;
 #else
-        pair_dashpot[k] = dashpot_k;
-        pair_box[k] = box_k;
+        pair_dashpot[k - begin] = dashpot_k;
+        pair_box[k - begin] = box_k;
 #endif
       }
     }
 #if !GRANUM_PAIR_SIMD
     if constexpr (Track) {
-      for (std::size_t k = begin; k < end; ++k) {
+      for (std::size_t k = 0; k < end - begin; ++k) {
         dashpot += pair_dashpot[k];
         box_power += pair_box[k];
       }
@@ -842,7 +852,7 @@ class particle_system {
       scalar_type* force = c == 0 ? p.forces().data()->data() : partial_force_[c - 1].data();
       std::fill(force, force + n * std::size_t(dimension), scalar_type(0));
       for (std::size_t b = c * blocks / partitions; b < (c + 1) * blocks / partitions; ++b)
-        pair_pass<Track, DashpotFull>(p, b, force);
+        pair_pass<Track, DashpotFull>(p, b, force, scratch_[c]);
     };
     auto finish = [&](std::size_t b) {
       particle_pass<Track, AffineFriction>(p, b, partitions);
@@ -877,12 +887,22 @@ class particle_system {
 
   void resize_buffers(std::size_t n) {
     const std::size_t blocks = detail::block_count(n, particle_block);
+    scratch_.resize(partition_count(blocks));
 #if GRANUM_VECTOR_PAIRS
-    pair_force_.resize(pairs().size() * std::size_t(dimension));
+    // each partition's scratch holds the largest block's pairs: it stays in the cache between
+    // pair_forces and the scatter, and no field of all pairs goes through memory
+    const std::uint32_t* rows = pairs().row_offsets().data();
+    std::size_t largest = 0;
+    for (std::size_t b = 0; b < blocks; ++b)
+      largest = std::max<std::size_t>(largest, rows[std::min(n, (b + 1) * particle_block)] -
+                                                   rows[std::min(n, b * particle_block)]);
+    for (auto& scratch : scratch_) {
+      scratch.force.resize(largest * std::size_t(dimension));
 #if !GRANUM_PAIR_SIMD
-    pair_dashpot_.resize(pairs().size());
-    pair_box_.resize(pairs().size());
+      scratch.dashpot.resize(largest);
+      scratch.box.resize(largest);
 #endif
+    }
 #endif
     partial_force_.resize(partition_count(blocks) - 1);
     for (auto& f : partial_force_) f.resize(n * std::size_t(dimension));
@@ -906,9 +926,8 @@ class particle_system {
   double allowed_ = 0;
   bool rebuild_ = false;
   std::vector<char> moved_;
-  std::vector<scalar_type> pair_force_;
+  std::vector<pair_scratch> scratch_;  // one per partition
   std::vector<std::vector<scalar_type>> partial_force_;
-  std::vector<double> pair_dashpot_, pair_box_;  // without GRANUM_PAIR_SIMD
   std::vector<double> block_dashpot_, block_box_, block_background_;
   std::vector<char> block_excessive_;
 };
