@@ -185,9 +185,65 @@ void step_order(benchmark::State& state) {
   time_steps(state, sys, p);
 }
 
-/// The step of the seed scene written by hand over raw arrays (2D, double): kick and drift, the
-/// box's affine remap, the Verlet list's displacement check (granum's list rebuilds it when
-/// needed, rarely), forces with background friction and, when on, the energy flows, kick.
+/// The step of the seed scene written by hand over raw arrays (2D, double), tuned as granum's
+/// kernel is: kick and drift, the box's affine remap, the Verlet list's displacement check
+/// (granum's list rebuilds it when needed, rarely), forces with background friction and, when on,
+/// the energy flows, kick. The pair loop has no branch (nearest image by rounding, a pair apart
+/// multiplied by 0) so that the compiler vectorises it, into a buffer of one chunk of pairs that a
+/// second loop scatters; the flows are reductions in the loop.
+template <bool Track>
+void reference_forces(const particles<double, 2>& p, const neighbor::verlet_list<2>& list,
+                      const boundary::periodic_box<2, shear<2>>& box, std::vector<double>& f,
+                      std::vector<double>& chunk, double flows[3]) {
+  const double k = 1e4, gamma = 0.2938, gamma_b = 0.0294;
+  const double* __restrict x = p.positions().data()->data();
+  const double* __restrict v = p.velocities().data()->data();
+  const double* __restrict r = p.radii().data();
+  const auto& table = list.pairs();
+  const std::uint32_t* __restrict first = table.first();
+  const std::uint32_t* __restrict second = table.second();
+  double* __restrict fk = chunk.data();
+  const std::size_t chunk_pairs = chunk.size() / 2;
+  const double lx = box.lengths()[0], ly = box.lengths()[1];
+  const double inverse_lx = 1 / lx, inverse_ly = 1 / ly;
+  const double rate_x = box.strain_rate()[0], rate_y = box.strain_rate()[1];
+  std::fill(f.begin(), f.end(), 0.0);
+  double dash = 0, work = 0;
+  for (std::size_t c0 = 0; c0 < table.size(); c0 += chunk_pairs) {
+    const std::size_t c1 = std::min(table.size(), c0 + chunk_pairs);
+#pragma omp simd reduction(+ : dash, work)
+    for (std::size_t c = c0; c < c1; ++c) {
+      const std::size_t i = first[c], j = second[c];
+      double dx = x[2 * i] - x[2 * j], dy = x[2 * i + 1] - x[2 * j + 1];
+      dx -= std::nearbyint(dx * inverse_lx) * lx;
+      dy -= std::nearbyint(dy * inverse_ly) * ly;
+      const double d2 = dx * dx + dy * dy, sum = r[i] + r[j];
+      const double on = d2 < sum * sum ? 1.0 : 0.0;
+      const double d = std::sqrt(d2), inv = 1.0 / d, nx = dx * inv, ny = dy * inv;
+      const double un = d * (nx * nx * rate_x + ny * ny * rate_y);
+      const double vn = nx * (v[2 * i] - v[2 * j]) + ny * (v[2 * i + 1] - v[2 * j + 1]) + un;
+      const double fn = on * (k * (sum - d) - gamma * vn);
+      fk[2 * (c - c0)] = fn * nx;
+      fk[2 * (c - c0) + 1] = fn * ny;
+      if constexpr (Track) {
+        dash += on * gamma * vn * vn;
+        work -= fn * un;
+      }
+    }
+    for (std::size_t c = c0; c < c1; ++c) {
+      const std::size_t i = first[c], j = second[c];
+      f[2 * i] += fk[2 * (c - c0)], f[2 * i + 1] += fk[2 * (c - c0) + 1];
+      f[2 * j] -= fk[2 * (c - c0)], f[2 * j + 1] -= fk[2 * (c - c0) + 1];
+    }
+  }
+  double background = 0;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    f[i] -= gamma_b * v[i];
+    if constexpr (Track) background += gamma_b * v[i] * v[i];
+  }
+  flows[0] = dash, flows[1] = work, flows[2] = background;
+}
+
 void reference_step(benchmark::State& state) {
   constexpr int D = 2;
   const auto& pk = packing_of<double, D>(state.range(0));
@@ -200,42 +256,15 @@ void reference_step(benchmark::State& state) {
   list.rebuild(p, sys.boundary());
   auto box = sys.boundary();
   const std::size_t n = p.size();
-  const double k = 1e4, gamma = 0.2938, gamma_b = 0.0294, dt = 1.3e-5;
-  double dashpot_power = 0, box_power = 0, background_power = 0, t = 0;
-  std::vector<double> f(D * n, 0.0);
+  const double dt = 1.3e-5;
+  double flows[3] = {0, 0, 0}, t = 0;
+  std::vector<double> f(D * n, 0.0), chunk(2 * 1024);
   auto forces = [&] {
-    double* x = p.positions().data()->data();
-    const double* v = p.velocities().data()->data();
-    const double* r = p.radii().data();
-    const auto& table = list.pairs();
-    const double lx = box.lengths()[0], ly = box.lengths()[1];
-    const double rate_x = box.strain_rate()[0], rate_y = box.strain_rate()[1];
-    std::fill(f.begin(), f.end(), 0.0);
-    double dash = 0, work = 0;
-    for (std::size_t c = 0; c < table.size(); ++c) {
-      const std::size_t i = table.first()[c], j = table.second()[c];
-      const auto& m = table.shifts()[c];
-      const double dx = x[2 * i] - x[2 * j] - m[0] * lx;
-      const double dy = x[2 * i + 1] - x[2 * j + 1] - m[1] * ly;
-      const double d2 = dx * dx + dy * dy, sum = r[i] + r[j];
-      if (d2 >= sum * sum) continue;
-      const double d = std::sqrt(d2), inv = 1.0 / d, nx = dx * inv, ny = dy * inv;
-      const double un = d * (nx * nx * rate_x + ny * ny * rate_y);
-      const double vn = nx * (v[2 * i] - v[2 * j]) + ny * (v[2 * i + 1] - v[2 * j + 1]) + un;
-      const double fn = k * (sum - d) - gamma * vn;
-      f[2 * i] += fn * nx, f[2 * i + 1] += fn * ny;
-      f[2 * j] -= fn * nx, f[2 * j + 1] -= fn * ny;
-      if (track) {
-        dash += gamma * vn * vn;
-        work -= fn * un;
-      }
+    if (track) {
+      reference_forces<true>(p, list, box, f, chunk, flows);
+    } else {
+      reference_forces<false>(p, list, box, f, chunk, flows);
     }
-    double background = 0;
-    for (std::size_t i = 0; i < D * n; ++i) {
-      f[i] -= gamma_b * v[i];
-      if (track) background += gamma_b * v[i] * v[i];
-    }
-    dashpot_power = dash, box_power = work, background_power = background;
   };
   forces();
   for (auto _ : state) {
@@ -266,7 +295,7 @@ void reference_step(benchmark::State& state) {
       }
     }
     benchmark::DoNotOptimize(kinetic);
-    benchmark::DoNotOptimize(dashpot_power + box_power + background_power);
+    benchmark::DoNotOptimize(flows[0] + flows[1] + flows[2]);
   }
   state.SetItemsProcessed(state.iterations() * std::int64_t(n));
 }
