@@ -2,8 +2,11 @@
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
+#include "granum/contact/tangential.hpp"
 #include "support.hpp"
 
 namespace {
@@ -361,4 +364,119 @@ TEST_CASE("an overdamped contact: the overlap follows the analytic overdamped so
   const double order = slope(steps, errors);
   MESSAGE("observed order " << order);
   CHECK(order > 0.9);
+}
+
+// ---- tangential friction (contact/tangential.hpp) against the analytic stick–slip answer ----
+
+namespace {
+template <class S, int D>
+vec<S, D> axis(int a) {
+  vec<S, D> e = vec<S, D>::Zero();
+  e[a] = S(1);
+  return e;
+}
+}  // namespace
+
+TEST_CASE_TEMPLATE("tangential spring under a constant slide: stick, then slip at μ f_n", T,
+                   std::pair<double, std::integral_constant<int, 2>>,
+                   std::pair<double, std::integral_constant<int, 3>>,
+                   std::pair<float, std::integral_constant<int, 3>>) {
+  using S = typename T::first_type;
+  constexpr int D = T::second_type::value;
+  // n along y; the contact point of i slides at u along x (plus a normal part the law ignores)
+  const S kt = 2e3, gt = 0.05, mu = 0.4, fn = 3, dt = 1e-4, u = 0.2;
+  const contact::linear_coulomb_friction<S> law(kt, gt, mu);
+  const vec<S, D> n = axis<S, D>(1);
+  const vec<S, D> v = u * axis<S, D>(0) + S(0.7) * n;
+  contact::tangential_spring<S, D> h;
+  // sliding starts at the first step with k_t u t + γ_t u > μ f_n
+  const double onset = (double(mu) * fn - double(gt) * u) / (double(kt) * u);
+  const double eps = std::is_same_v<S, float> ? 1e-5 : 1e-12;
+  bool slid = false;
+  for (int step = 1; step <= 200; ++step) {
+    const auto r = law.update(h, {n, v, fn, dt});
+    const double t = step * double(dt);
+    if (t < onset * (1 - 1e-9)) {  // sticking: ξ = u t, f_t = −(k_t u t + γ_t u) x̂
+      CHECK_FALSE(r.sliding);
+      CHECK(double(h.displacement[0]) == doctest::Approx(u * t).epsilon(eps));
+      CHECK(double(r.force[0]) == doctest::Approx(-(kt * u * t + gt * u)).epsilon(eps));
+      // −f_t·v_t Δt − ΔE_t = γ_t u² Δt + k_t u² Δt²/2
+      CHECK(double(r.dissipation) ==
+            doctest::Approx(gt * u * u * dt + 0.5 * kt * u * u * dt * dt).epsilon(100 * eps));
+    } else if (t > onset * (1 + 1e-9)) {  // sliding: |f_t| = μ f_n against the slide
+      CHECK(r.sliding);
+      CHECK(double(r.force[0]) == doctest::Approx(-mu * fn).epsilon(eps));
+      CHECK(double(h.displacement[0]) == doctest::Approx((mu * fn - gt * u) / kt).epsilon(eps));
+      if (slid)  // steady sliding: the spring is unchanged and the slip dissipates μ f_n u Δt
+        CHECK(double(r.dissipation) == doctest::Approx(mu * fn * u * dt).epsilon(100 * eps));
+      slid = true;
+    }
+    for (int a = 1; a < D; ++a) CHECK(r.force[a] == S(0));  // no normal or out-of-plane part
+  }
+  CHECK(slid);
+}
+
+TEST_CASE_TEMPLATE("the stored spring turns with the pair and keeps its length", T,
+                   std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
+  constexpr int D = T::value;
+  const contact::linear_coulomb_friction<double> law(1e3, 0.0, 10.0);
+  contact::tangential_spring<double, D> h;
+  h.displacement = 1e-4 * axis<double, D>(0);  // tangent to n = ŷ
+  const double theta = 0.3;
+  vec<double, D> n = vec<double, D>::Zero();
+  n[0] = -std::sin(theta), n[1] = std::cos(theta);  // n turned by θ about z
+  const auto r = law.update(h, {n, vec<double, D>::Zero(), 1.0, 1e-4});
+  CHECK(h.displacement.norm() == doctest::Approx(1e-4).epsilon(1e-14));
+  CHECK(std::abs(h.displacement.dot(n)) < 1e-18);
+  // turned about z with the pair: ξ = 1e-4 (cos θ, sin θ)
+  CHECK(h.displacement[0] == doctest::Approx(1e-4 * std::cos(theta)).epsilon(1e-12));
+  CHECK(h.displacement[1] == doctest::Approx(1e-4 * std::sin(theta)).epsilon(1e-12));
+  CHECK(r.force.norm() == doctest::Approx(1e3 * 1e-4).epsilon(1e-12));
+  CHECK(std::abs(r.dissipation) < 1e-18);  // turning stores and dissipates nothing
+  CHECK(law.energy(h) == doctest::Approx(0.5 * 1e3 * 1e-8).epsilon(1e-12));
+}
+
+TEST_CASE("no friction where the normal force pulls, and bad parameters are refused") {
+  const contact::linear_coulomb_friction<double> law(1e3, 0.1, 0.5);
+  contact::tangential_spring<double, 2> h;
+  const auto r = law.update(h, {vec<double, 2>(0, 1), vec<double, 2>(0.1, 0), -2.0, 1e-4});
+  CHECK(r.sliding);
+  CHECK(r.force.norm() == 0.0);
+  CHECK(h.displacement[0] == doctest::Approx(-0.1 * 0.1 / 1e3));  // −γ_t v_t / k_t
+  CHECK_THROWS_WITH_AS(contact::linear_coulomb_friction<double>(0.0, 0.1, 0.5),
+                       doctest::Contains("tangential stiffness"), invalid_input);
+  CHECK_THROWS_WITH_AS(contact::linear_coulomb_friction<double>(1e3, -1.0, 0.5),
+                       doctest::Contains("tangential damping"), invalid_input);
+  CHECK_THROWS_WITH_AS(contact::linear_coulomb_friction<double>(1e3, 0.1, -0.5),
+                       doctest::Contains("friction coefficient"), invalid_input);
+}
+
+TEST_CASE_TEMPLATE("rolling without slipping: the contact point is at rest; the torque is a n × f", T,
+                   std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
+  constexpr int D = T::value;
+  using contact::angular;
+  // i (radius r) rolls along x on j at rest below it: n = ŷ from j to i, ω = −v/r about z
+  const double r = 0.01, v = 0.3;
+  const vec<double, D> n = axis<double, D>(1), vi = v * axis<double, D>(0);
+  angular<double, D> omega_i, omega_j;
+  if constexpr (D == 2) {
+    omega_i = -v / r, omega_j = 0;
+  } else {
+    omega_i = vec<double, 3>(0, 0, -v / r), omega_j = vec<double, 3>::Zero();
+  }
+  const auto vc = contact::relative_contact_velocity<double, D>(vi, vec<double, D>::Zero(), omega_i,
+                                                                omega_j, n, r, 0.02);
+  CHECK(vc.norm() < 1e-15);
+  // sliding instead (ω = 0): the contact point moves at v
+  const auto vs = contact::relative_contact_velocity<double, D>(
+      vi, vec<double, D>::Zero(), omega_j, omega_j, n, r, 0.02);
+  CHECK(vs[0] == doctest::Approx(v));
+  // a force F x̂ at the contact point (−r n) turns i by +r F about z
+  const auto tau = contact::moment<double, D>((-r * n).eval(), (2.0 * axis<double, D>(0)).eval());
+  if constexpr (D == 2) {
+    CHECK(tau == doctest::Approx(2.0 * r));
+  } else {
+    CHECK(tau[2] == doctest::Approx(2.0 * r));
+    CHECK(tau[0] == 0.0);
+  }
 }

@@ -12,6 +12,7 @@
 #include "granum/contact/collision.hpp"
 #include "granum/contact/hertz.hpp"
 #include "granum/contact/linear_spring_dashpot.hpp"
+#include "granum/contact/tangential.hpp"
 #include "granum/contact/undamped.hpp"
 #include "granum/core/error.hpp"
 #include "granum/core/particles.hpp"

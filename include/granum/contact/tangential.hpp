@@ -1,0 +1,156 @@
+#pragma once
+// Tangential contact force with Coulomb friction and a per-contact history: the linear tangential
+// spring-dashpot of Cundall & Strack (Géotechnique 29, 47 (1979)), in the form of Luding
+// (Granular Matter 10, 235 (2008), section 2.3). One step of a touching pair:
+//
+//   ξ ← |ξ| (ξ − (ξ·n) n)/|ξ − (ξ·n) n|   the stored spring turned into the current tangent plane,
+//                                          its length kept (the pair rotated since the last step)
+//   ξ ← ξ + v_t Δt                         v_t: the tangential velocity of i's contact point
+//                                          relative to j's (relative_contact_velocity below)
+//   f_t = −k_t ξ − γ_t v_t                 sticking (the trial force)
+//   |f_t| > μ max(f_n, 0):                 sliding: f_t ← μ max(f_n, 0) f_t/|f_t| and
+//                                          ξ ← −(f_t + γ_t v_t)/k_t, the spring that the Coulomb bound
+//                                          leaves once the dashpot has its share
+//
+// f_t acts on i and −f_t on j, at the contact point; the spring holds E_t = k_t |ξ|²/2 (potential
+// energy; turning it keeps it). The step's dissipation is the work the pair's relative motion did
+// against f_t less what the spring stored, −f_t·v_t Δt − ΔE_t: the dashpot's γ_t |v_t|² Δt, the
+// slip's μ f_n |v_t| Δt while sliding, and ½ k_t |v_t|² Δt² from the spring's update at the end of
+// the step (a first-order error, like any ledger of a discrete step). The normal force f_n bounds
+// |f_t| only where it pushes (an unclipped dashpot can pull at separation).
+//
+// History type: tangential_spring<S, D> (the vector ξ), stored per contact by whoever owns the
+// contacts; a contact that opens forgets it. Rotation: the contact point of i lies at
+// x_i − a_i n (n from j to i, a_i = r_i − δ/2 the branch length from i's centre), so the torque on
+// i is (−a_i n) × f_t and on j (a_j n) × (−f_t); in 2D the angular velocity and the torque are
+// scalars (the z components).
+
+#include <algorithm>
+#include <cmath>
+#include <type_traits>
+
+#include <Eigen/Geometry>  // cross products
+
+#include "granum/core/error.hpp"
+#include "granum/core/vector.hpp"
+
+namespace granum::contact {
+
+/// The angular quantity of dimension D: a scalar (about z) in 2D, a 3-vector in 3D.
+template <Scalar S, int D>
+using angular = std::conditional_t<D == 2, S, vec<S, 3>>;
+
+/// ω × (a n) for an angular velocity ω and a vector a n in the plane (2D) or space (3D).
+template <Scalar S, int D>
+vec<S, D> cross(const angular<S, D>& omega, const vec<S, D>& r) noexcept {
+  if constexpr (D == 2) {
+    return vec<S, 2>(-omega * r[1], omega * r[0]);
+  } else {
+    return omega.cross(r);
+  }
+}
+
+/// r × f: the torque of force f applied at r from the centre.
+template <Scalar S, int D>
+angular<S, D> moment(const vec<S, D>& r, const vec<S, D>& f) noexcept {
+  if constexpr (D == 2) {
+    return r[0] * f[1] - r[1] * f[0];
+  } else {
+    return r.cross(f);
+  }
+}
+
+/// The velocity of i's material at the contact point relative to j's: v_i − v_j + ω_i × (−a_i n)
+/// − ω_j × (a_j n), with n the unit normal from j to i and a_i, a_j the distances of the contact
+/// point from the centres.
+template <Scalar S, int D>
+vec<S, D> relative_contact_velocity(const vec<S, D>& v_i, const vec<S, D>& v_j,
+                                    const angular<S, D>& omega_i, const angular<S, D>& omega_j,
+                                    const vec<S, D>& normal, S arm_i, S arm_j) noexcept {
+  return v_i - v_j - cross<S, D>(omega_i, (arm_i * normal).eval()) -
+         cross<S, D>(omega_j, (arm_j * normal).eval());
+}
+
+/// The part of u in the plane normal to n (|n| = 1).
+template <Scalar S, int D>
+vec<S, D> tangential_part(const vec<S, D>& u, const vec<S, D>& normal) noexcept {
+  return u - u.dot(normal) * normal;
+}
+
+/// The history of a frictional contact: the stored tangential spring ξ [m].
+template <Scalar S, int D>
+struct tangential_spring {
+  vec<S, D> displacement = vec<S, D>::Zero();
+};
+
+/// What the tangential law sees at a touching pair for one step.
+template <Scalar S, int D>
+struct tangential_contact {
+  vec<S, D> normal;            ///< n, unit, from j to i, at the end of the step
+  vec<S, D> contact_velocity;  ///< relative_contact_velocity (its normal part is ignored)
+  S normal_force;              ///< f_n, the normal law's force (repulsive positive)
+  S dt;                        ///< the step [s]
+};
+
+/// The law's answer for one step.
+template <Scalar S, int D>
+struct tangential_response {
+  vec<S, D> force = vec<S, D>::Zero();  ///< f_t on i (−f_t on j)
+  S dissipation = 0;                    ///< −f_t·v_t Δt − ΔE_t over the step [J]
+  bool sliding = false;                 ///< Coulomb's bound was reached
+};
+
+/// Cundall–Strack linear tangential spring-dashpot with Coulomb's bound.
+template <Scalar S>
+struct linear_coulomb_friction {
+  using scalar_type = S;
+  template <int D>
+  using history_type = tangential_spring<S, D>;
+
+  S tangential_stiffness;  ///< k_t [N/m]
+  S tangential_damping;    ///< γ_t [N s/m]
+  S friction_coefficient;  ///< μ
+
+  linear_coulomb_friction(S stiffness, S damping, S mu)
+      : tangential_stiffness(stiffness), tangential_damping(damping), friction_coefficient(mu) {
+    require_positive("tangential stiffness", stiffness);
+    require_non_negative("tangential damping", damping);
+    require_non_negative("friction coefficient", mu);
+  }
+
+  /// Advances the contact's spring by one step and returns the tangential force.
+  template <int D>
+  tangential_response<S, D> update(tangential_spring<S, D>& history,
+                                   const tangential_contact<S, D>& c) const noexcept {
+    vec<S, D>& xi = history.displacement;
+    const S length = xi.norm();
+    if (length > S(0)) {  // turn the spring into the tangent plane, keeping its length
+      const vec<S, D> turned = tangential_part<S, D>(xi, c.normal);
+      const S turned_length = turned.norm();
+      xi = turned_length > S(0) ? vec<S, D>(turned * (length / turned_length))
+                                : vec<S, D>::Zero();
+    }
+    const S stored = energy(history);
+    const vec<S, D> vt = tangential_part<S, D>(c.contact_velocity, c.normal);
+    xi += vt * c.dt;
+    tangential_response<S, D> r;
+    r.force = -tangential_stiffness * xi - tangential_damping * vt;
+    const S bound = friction_coefficient * std::max(c.normal_force, S(0));
+    const S trial = r.force.norm();
+    if (trial > bound) {
+      r.force *= trial > S(0) ? bound / trial : S(0);
+      xi = -(r.force + tangential_damping * vt) / tangential_stiffness;
+      r.sliding = true;
+    }
+    r.dissipation = -r.force.dot(vt) * c.dt - (energy(history) - stored);
+    return r;
+  }
+
+  /// E_t = k_t |ξ|²/2 [J].
+  template <int D>
+  S energy(const tangential_spring<S, D>& history) const noexcept {
+    return S(0.5) * tangential_stiffness * history.displacement.squaredNorm();
+  }
+};
+
+}  // namespace granum::contact
