@@ -4,11 +4,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <numeric>
 #include <random>
 #include <set>
 #include <utility>
 #include <vector>
 
+#include "granum/contact/tangential.hpp"
+#include "granum/neighbor/pair_history.hpp"
 #include "support.hpp"
 
 namespace {
@@ -209,4 +213,95 @@ TEST_CASE("particles crossing the periodic boundary a thousand times: wrapped, m
   CHECK(outside == 0);
   CHECK(drift < 1e-12);
   CHECK(contacts_seen > 0);
+}
+
+// ---- per-pair history across rebuilds (neighbor/pair_history.hpp) ----
+
+namespace {
+/// The oriented value of the pair (a, b): antisymmetric, as a tangential spring seen from a.
+contact::tangential_spring<double, 2> oriented(std::int64_t a, std::int64_t b) {
+  return {vec<double, 2>(double(a - b), double(a * a - b * b))};
+}
+template <class Table, class Particles>
+std::set<std::pair<std::int64_t, std::int64_t>> pair_ids(const Table& t, const Particles& p) {
+  std::set<std::pair<std::int64_t, std::int64_t>> s;
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    const auto a = p.ids()[t.first()[k]], b = p.ids()[t.second()[k]];
+    s.emplace(std::min(a, b), std::max(a, b));
+  }
+  return s;
+}
+}  // namespace
+
+TEST_CASE("pair history follows its pairs through reordering, wrapping and moves") {
+  const double r0 = 0.01;
+  auto p = testing::lattice_packing<double, 2>(12, r0, 0.02, 0.2, 0.1, 0.5, 5);
+  const boundary::periodic_box<2> box(testing::cube<2>(12 * 2 * r0 * 0.98));
+  neighbor::verlet_list<2> list({.skin_fraction = 0.3});
+  list.rebuild(p, box);
+  neighbor::pair_history<contact::tangential_spring<double, 2>> h;
+  CHECK(h.carry(list.pairs(), p.ids()) == 0);  // the first table: every pair new
+  REQUIRE(h.size() == list.pairs().size());
+  REQUIRE(h.size() > 100);
+  auto stamp = [&] {
+    for (std::size_t k = 0; k < h.size(); ++k)
+      h[k] = oriented(p.ids()[list.pairs().first()[k]], p.ids()[list.pairs().second()[k]]);
+  };
+  auto check_values = [&](const std::set<std::pair<std::int64_t, std::int64_t>>& kept) {
+    for (std::size_t k = 0; k < h.size(); ++k) {
+      const auto a = p.ids()[list.pairs().first()[k]], b = p.ids()[list.pairs().second()[k]];
+      const bool old = kept.count({std::min(a, b), std::max(a, b)}) != 0;
+      const auto expected = old ? oriented(a, b) : contact::tangential_spring<double, 2>{};
+      CHECK(h[k].displacement == expected.displacement);
+    }
+  };
+  stamp();
+  // shuffled particles and a rebuild that sorts them again: the same pairs, in other slots and
+  // partly the other way round
+  const auto before = pair_ids(list.pairs(), p);
+  std::set<std::pair<std::int64_t, std::int64_t>> stored;  // as the table orders them
+  for (std::size_t k = 0; k < h.size(); ++k)
+    stored.emplace(p.ids()[list.pairs().first()[k]], p.ids()[list.pairs().second()[k]]);
+  std::vector<std::uint32_t> order(p.size());
+  std::iota(order.begin(), order.end(), 0u);
+  std::shuffle(order.begin(), order.end(), std::mt19937(3));
+  p.permute(order);
+  list.rebuild(p, box);
+  CHECK(h.carry(list.pairs(), p.ids()) == before.size());
+  CHECK(pair_ids(list.pairs(), p) == before);
+  std::size_t turned = 0;  // pairs the new table stores the other way round
+  for (std::size_t k = 0; k < h.size(); ++k)
+    turned += stored.count({p.ids()[list.pairs().first()[k]], p.ids()[list.pairs().second()[k]]}) == 0;
+  CHECK(turned > 0);
+  check_values(before);
+  // every particle moved by a box length (wrapped back by the list) and a small random step:
+  // pairs that stay keep their value, new ones start from zero, and lost ones are forgotten
+  stamp();
+  const auto previous = pair_ids(list.pairs(), p);
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(-0.4 * r0, 0.4 * r0);
+  for (auto& x : p.positions()) x += box.lengths() + vec<double, 2>(u(rng), u(rng));
+  list.rebuild(p, box);
+  const auto now = pair_ids(list.pairs(), p);
+  std::set<std::pair<std::int64_t, std::int64_t>> common;
+  std::set_intersection(previous.begin(), previous.end(), now.begin(), now.end(),
+                        std::inserter(common, common.begin()));
+  REQUIRE(common.size() < previous.size());  // the move changed the pair set
+  CHECK(h.carry(list.pairs(), p.ids()) == common.size());
+  check_values(common);
+}
+
+TEST_CASE("pair history refuses a table that names a pair twice or a particle it lacks") {
+  neighbor::pair_table<2> t;
+  t.start(3);
+  t.add(0, 1, {});
+  t.add(1, 0, {});
+  t.finish();
+  const std::vector<std::int64_t> ids = {7, 8, 9};
+  neighbor::pair_history<contact::tangential_spring<double, 2>> h;
+  CHECK_THROWS_WITH_AS(h.carry(t, ids), doctest::Contains("ids 7 and 8 is in the table twice"),
+                       invalid_input);
+  const std::vector<std::int64_t> short_ids = {7};
+  CHECK_THROWS_WITH_AS(h.carry(t, short_ids), doctest::Contains("names particle 1 of 1"),
+                       invalid_input);
 }

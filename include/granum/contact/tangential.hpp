@@ -81,6 +81,8 @@ vec<S, D> tangential_part(const vec<S, D>& u, const vec<S, D>& normal) noexcept 
 template <Scalar S, int D>
 struct tangential_spring {
   vec<S, D> displacement = vec<S, D>::Zero();
+  /// The spring seen from the other particle (the pair stored as (j, i)): −ξ.
+  tangential_spring reversed() const { return {vec<S, D>(-displacement)}; }
 };
 
 /// What the tangential law sees at a touching pair for one step.
