@@ -480,3 +480,74 @@ TEST_CASE_TEMPLATE("rolling without slipping: the contact point is at rest; the 
     CHECK(tau[0] == 0.0);
   }
 }
+
+TEST_CASE_TEMPLATE("Mindlin at a constant contact radius: the linear law's stick–slip with k_t = 8 G* a", T,
+                   std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
+  constexpr int D = T::value;
+  const double G = 2e6, a = 1e-4, gt = 0.02, mu = 0.3, fn = 2, dt = 1e-5, u = 0.5;
+  const double kt = 8 * G * a;  // 1600 N/m
+  const contact::mindlin_coulomb_friction<double> law(G, gt, mu);
+  CHECK(law.stiffness(a) == doctest::Approx(kt));
+  const vec<double, D> n = axis<double, D>(1), v = u * axis<double, D>(0);
+  contact::mindlin_spring<double, D> h;
+  h.contact_radius = a;
+  const double onset = (mu * fn - gt * u) / (kt * u);
+  bool slid = false;
+  for (int step = 1; step <= 200; ++step) {
+    const auto r = law.update(h, {n, v, fn, dt, a});
+    const double t = step * dt;
+    if (t < onset * (1 - 1e-9)) {
+      CHECK_FALSE(r.sliding);
+      CHECK(r.force[0] == doctest::Approx(-(kt * u * t + gt * u)).epsilon(1e-12));
+      CHECK(r.dissipation == doctest::Approx(gt * u * u * dt + 0.5 * kt * u * u * dt * dt).epsilon(1e-9));
+    } else if (t > onset * (1 + 1e-9)) {
+      CHECK(r.sliding);
+      CHECK(r.force[0] == doctest::Approx(-mu * fn).epsilon(1e-12));
+      CHECK(h.force[0] == doctest::Approx(-(mu * fn - gt * u)).epsilon(1e-12));
+      if (slid) CHECK(r.dissipation == doctest::Approx(mu * fn * u * dt).epsilon(1e-9));
+      slid = true;
+    }
+  }
+  CHECK(slid);
+}
+
+TEST_CASE("Mindlin while the contact radius changes: unloading scales F with a, no energy is created") {
+  const double G = 2e6, a0 = 1e-4, dt = 1e-5;
+  const contact::mindlin_coulomb_friction<double> law(G, 0.0, 10.0);  // μ large: it sticks
+  const vec<double, 2> n(0, 1), still = vec<double, 2>::Zero();
+  contact::mindlin_spring<double, 2> h;
+  h.contact_radius = a0;
+  // a sticking tangential load first: F0 = −k_t u t
+  for (int step = 0; step < 50; ++step) law.update(h, {n, vec<double, 2>(0.2, 0), 100.0, dt, a0});
+  const double f0 = h.force[0];
+  REQUIRE(f0 < 0);
+  // unloading: F ∝ a, so E_t = |F|²/(16 G* a) ∝ a falls, and the fall is the step's dissipation
+  double a = a0, energy = law.energy(h);
+  for (int step = 0; step < 20; ++step) {
+    a *= 0.95;
+    const auto r = law.update(h, {n, still, 100.0, dt, a});
+    CHECK(h.force[0] == doctest::Approx(f0 * a / a0).epsilon(1e-12));
+    const double now = law.energy(h);
+    CHECK(now == doctest::Approx(energy * 0.95).epsilon(1e-12));
+    CHECK(r.dissipation == doctest::Approx(energy - now).epsilon(1e-12));
+    CHECK(r.dissipation > 0);
+    energy = now;
+  }
+  // loading again: F is kept, the stiffer spring holds less energy; none is created
+  const double f1 = h.force[0];
+  for (int step = 0; step < 20; ++step) {
+    a *= 1.05;
+    const auto r = law.update(h, {n, still, 100.0, dt, a});
+    CHECK(h.force[0] == f1);
+    CHECK(law.energy(h) < energy);
+    CHECK(r.dissipation >= 0);
+    energy = law.energy(h);
+  }
+  // an opened contact area holds nothing
+  const auto r = law.update(h, {n, still, 100.0, dt, 0.0});
+  CHECK(h.force.norm() == 0.0);
+  CHECK(law.energy(h) == 0.0);
+  CHECK(r.dissipation == doctest::Approx(energy));
+  CHECK_THROWS_WITH_AS(contact::mindlin_coulomb_friction<double>(0.0, 0.0, 0.5),
+                       doctest::Contains("effective shear modulus"), invalid_input);
+}

@@ -92,6 +92,7 @@ struct tangential_contact {
   vec<S, D> contact_velocity;  ///< relative_contact_velocity (its normal part is ignored)
   S normal_force;              ///< f_n, the normal law's force (repulsive positive)
   S dt;                        ///< the step [s]
+  S contact_radius = 0;        ///< a = sqrt(R* δ) (Mindlin's stiffness; the linear law ignores it)
 };
 
 /// The law's answer for one step.
@@ -152,6 +153,84 @@ struct linear_coulomb_friction {
   template <int D>
   S energy(const tangential_spring<S, D>& history) const noexcept {
     return S(0.5) * tangential_stiffness * history.displacement.squaredNorm();
+  }
+};
+
+/// The history of a Mindlin contact: the elastic tangential force F it holds and the contact
+/// radius of the step that set it.
+template <Scalar S, int D>
+struct mindlin_spring {
+  vec<S, D> force = vec<S, D>::Zero();
+  S contact_radius = 0;
+  /// The spring seen from the other particle: −F.
+  mindlin_spring reversed() const { return {vec<S, D>(-force), contact_radius}; }
+};
+
+/// Mindlin's no-slip tangential stiffness for Hertzian contacts, k_t = 8 G* a (a = sqrt(R* δ),
+/// G* the effective shear modulus), with Coulomb's bound, in the incremental form: the stored
+/// elastic force F changes by −k_t v_t Δt, so a stiffness that grows on loading stores no energy
+/// it was not given; where the contact radius shrinks, F is scaled by a/a_prev (as LAMMPS's
+/// mindlin_rescale does), so that unloading releases energy instead of creating it (E_t =
+/// |F|²/(2 k_t)). The damping γ_t v_t and the sliding rule are those of linear_coulomb_friction.
+template <Scalar S>
+struct mindlin_coulomb_friction {
+  using scalar_type = S;
+  template <int D>
+  using history_type = mindlin_spring<S, D>;
+
+  S effective_shear_modulus;  ///< G* [Pa]
+  S tangential_damping;       ///< γ_t [N s/m]
+  S friction_coefficient;     ///< μ
+
+  mindlin_coulomb_friction(S shear_modulus, S damping, S mu)
+      : effective_shear_modulus(shear_modulus), tangential_damping(damping),
+        friction_coefficient(mu) {
+    require_positive("effective shear modulus", shear_modulus);
+    require_non_negative("tangential damping", damping);
+    require_non_negative("friction coefficient", mu);
+  }
+
+  S stiffness(S contact_radius) const noexcept {
+    return S(8) * effective_shear_modulus * contact_radius;
+  }
+
+  template <int D>
+  tangential_response<S, D> update(mindlin_spring<S, D>& history,
+                                   const tangential_contact<S, D>& c) const noexcept {
+    vec<S, D>& f_elastic = history.force;
+    const S stored = energy(history);
+    const S size = f_elastic.norm();
+    if (size > S(0)) {  // turned into the tangent plane, its size kept
+      const vec<S, D> turned = tangential_part<S, D>(f_elastic, c.normal);
+      const S turned_size = turned.norm();
+      f_elastic = turned_size > S(0) ? vec<S, D>(turned * (size / turned_size))
+                                     : vec<S, D>::Zero();
+    }
+    if (c.contact_radius < history.contact_radius)  // unloading: scaled with the radius
+      f_elastic *= c.contact_radius / history.contact_radius;
+    history.contact_radius = c.contact_radius;
+    const S kt = stiffness(c.contact_radius);
+    const vec<S, D> vt = tangential_part<S, D>(c.contact_velocity, c.normal);
+    f_elastic -= kt * c.dt * vt;
+    tangential_response<S, D> r;
+    r.force = f_elastic - tangential_damping * vt;
+    const S bound = friction_coefficient * std::max(c.normal_force, S(0));
+    const S trial = r.force.norm();
+    if (trial > bound) {
+      r.force *= trial > S(0) ? bound / trial : S(0);
+      f_elastic = r.force + tangential_damping * vt;
+      r.sliding = true;
+    }
+    if (!(kt > S(0))) f_elastic.setZero();  // no contact area holds no force
+    r.dissipation = -r.force.dot(vt) * c.dt - (energy(history) - stored);
+    return r;
+  }
+
+  /// E_t = |F|²/(2 k_t) at the history's contact radius [J].
+  template <int D>
+  S energy(const mindlin_spring<S, D>& history) const noexcept {
+    const S kt = stiffness(history.contact_radius);
+    return kt > S(0) ? history.force.squaredNorm() / (S(2) * kt) : S(0);
   }
 };
 
