@@ -17,6 +17,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from granum_units import stress_unit  # noqa: E402
 
 
 def read_csv(path):
@@ -42,6 +43,7 @@ def main():
     args = parser.parse_args()
     trace = read_csv(os.path.join(args.run_dir, "trace.csv"))
     cycles = read_csv(os.path.join(args.run_dir, "cycles.csv"))
+    unit = stress_unit(args.run_dir)
 
     total_cycles = int(round(cycles["cycle"][-1]))
     samples = len(trace["step"]) - 1
@@ -62,7 +64,7 @@ def main():
     ax1.plot(gamma, p, color="tab:blue")
     arrows(ax1, gamma, p, "tab:blue")
     ax1.set_xlabel(r"deviatoric strain $\gamma$")
-    ax1.set_ylabel(r"pressure $p$ [N/m]")
+    ax1.set_ylabel(rf"pressure $p$ [{unit}]")
     ax2.plot(gamma, ratio, color="tab:red")
     arrows(ax2, gamma, ratio, "tab:red")
     ax2.set_xlabel(r"deviatoric strain $\gamma$")
@@ -77,7 +79,7 @@ def main():
     fig, ax = plt.subplots(figsize=(6, 4.2))
     ax.plot(cycles["cycle"], cycles["p"], "o-", ms=3)
     ax.set_xlabel("cycle")
-    ax.set_ylabel(r"pressure at the start of the cycle $p$ [N/m]")
+    ax.set_ylabel(rf"pressure at the start of the cycle $p$ [{unit}]")
     ax.set_title("Pressure at $\\gamma = 0$ per cycle")
     ax.grid(alpha=0.3)
     fig.tight_layout()

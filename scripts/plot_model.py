@@ -21,6 +21,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from granum_units import stress_unit  # noqa: E402
 
 
 def read(path):
@@ -46,6 +47,7 @@ def main():
         raise SystemExit(__doc__)
     cols = read(sys.argv[1])
     out = sys.argv[2]
+    unit = stress_unit(os.path.dirname(os.path.abspath(sys.argv[1])))  # the run's, beside the fit
     groups = cycles_of(cols)
     samples = max(len(g) for g in groups)
     # A complete cycle: all its samples plus the first row of the next cycle to close the loop.
@@ -83,7 +85,7 @@ def main():
         ax_s.plot(cols["gamma"], [t / p for t, p in zip(cols["tau_model"], cols["p_model"])],
                   "r-", lw=1, label="model")
     ax_p.set_xlabel(r"$\gamma = \varepsilon_{yy} - \varepsilon_{xx}$")
-    ax_p.set_ylabel(r"pressure $\sigma^h$ [N/m]")
+    ax_p.set_ylabel(rf"pressure $\sigma^h$ [{unit}]")
     ax_s.set_xlabel(r"$\gamma = \varepsilon_{yy} - \varepsilon_{xx}$")
     ax_s.set_ylabel(r"$\tau / \sigma^h$")
     ax_p.legend()
@@ -99,7 +101,7 @@ def main():
             label="particles")
     ax.plot(cycle, [cols["p_model"][i] for i in starts], "k-", lw=1.5, label="model")
     ax.set_xlabel("cycle")
-    ax.set_ylabel(r"pressure at $\gamma = 0$ [N/m]")
+    ax.set_ylabel(rf"pressure at $\gamma = 0$ [{unit}]")
     ax.legend()
     fig.tight_layout()
     fig.savefig(os.path.join(out, "fit_pressure_per_cycle.png"), dpi=120)
