@@ -2,6 +2,7 @@
 // protocols give their box lengths exactly at the sample points and conserve the area.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include <granum/prepare/random_packing.hpp>
@@ -45,6 +46,41 @@ TEST_CASE_TEMPLATE("preparation reaches φ and E_kin/E_pot, the same seed gives 
   other.seed = 43;
   const auto c = prepare::random_packing<double, D>(other, law);
   CHECK(c.particles.positions()[0] != a.particles.positions()[0]);
+}
+
+TEST_CASE_TEMPLATE("relaxation by FIRE: a force balance at rest, as a fresh system measures it", T,
+                   std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
+  constexpr int D = T::value;
+  auto o = small(D == 2 ? 200 : 150, 42);
+  o.packing_fraction = D == 2 ? 0.85 : 0.68;
+  o.relaxation = prepare::relaxation_method::fire;
+  const auto law = D == 2 ? table1 : contact::linear_spring_dashpot<double>(50.0, 0.002);
+  const auto a = prepare::random_packing<double, D>(o, law);
+  CHECK(a.warnings.empty());
+  CHECK(a.relaxation == prepare::relaxation_method::fire);
+  CHECK(std::abs(a.packing_fraction - o.packing_fraction) < 1e-3);
+  CHECK(a.ekin_over_epot == 0.0);
+  for (const auto& v : a.particles.velocities()) CHECK(v.norm() == 0.0);
+  // a fresh system on the returned packing: the same pressure, and every particle's force below
+  // the tolerance times the mean contact force (rattlers carry none)
+  auto p = a.particles;
+  granum::particle_system sys(law, boundary::periodic_box<D>(a.box_lengths),
+                              neighbor::all_pairs{});
+  sys.prepare(p);
+  CHECK(a.pressure == doctest::Approx(observe::pressure<D>(observe::stress(sys, p))).epsilon(1e-9));
+  double mean = 0, largest = 0;
+  std::size_t contacts = 0;
+  sys.for_each_contact(p, [&](const auto& c) {
+    mean += std::abs(c.force);
+    ++contacts;
+  });
+  REQUIRE(contacts > 0);
+  mean /= double(contacts);
+  for (const auto& f : p.forces()) largest = std::max(largest, double(f.norm()));
+  CHECK(largest <= 1.01 * o.relaxation_tolerance * mean);
+  // and the same packing again from the same seed
+  const auto b = prepare::random_packing<double, D>(o, law);
+  CHECK(b.particles.positions() == a.particles.positions());
 }
 
 TEST_CASE("size distributions stay in [r_min, r_max]; bidisperse has two sizes") {

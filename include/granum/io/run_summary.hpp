@@ -50,9 +50,11 @@ inline json build_description() {
 /// The preparation of a prepare::random_packing result: its steps and final state.
 template <class Prepared>
 json preparation_description(const Prepared& packed) {
+  const bool fire = packed.relaxation == decltype(packed.relaxation)::fire;
   return {{"source", "prepared"},
           {"compression_steps", packed.compression_steps},
-          {"relaxation_steps", packed.relaxation_steps},
+          {"relaxation", fire ? "fire" : "dynamics"},
+          {fire ? "relaxation_iterations" : "relaxation_steps", packed.relaxation_steps},
           {"ekin_over_epot", packed.ekin_over_epot},
           {"mean_overlap_over_mean_radius", packed.mean_overlap}};
 }

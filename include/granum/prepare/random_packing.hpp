@@ -1,8 +1,11 @@
 #pragma once
 // Preparation of a dense packing (SPEC §1): random sequential insertion of N polydisperse disks
 // (spheres) without overlap in a large periodic box, small random velocities, slow isotropic
-// affine compression to the target packing fraction, then relaxation at fixed box until
-// E_kin/E_pot falls below a threshold. Deterministic for a given seed (and thread count).
+// affine compression to the target packing fraction, then relaxation at fixed box: by the damped
+// dynamics until E_kin/E_pot falls below a threshold, as the seed did (the default), or by FIRE to
+// a force balance at rest (relaxation_method::fire: 5–15 times faster, and another packing: the
+// dynamics keep rearranging it while they relax, FIRE stops in the nearest minimum, so its
+// pressure is higher). Deterministic for a given seed (and thread count).
 //
 // The compression runs in two legs: fast through the dilute gas up to a fraction well below
 // jamming (no contacts to disturb), then slow, at a strain rate ε̇ that keeps the inertial number
@@ -25,6 +28,8 @@
 #include "granum/damping/background_friction.hpp"
 #include "granum/integrate/integrate.hpp"
 #include "granum/integrate/velocity_verlet.hpp"
+#include "granum/minimize/driver.hpp"
+#include "granum/minimize/fire.hpp"
 #include "granum/neighbor/cell_grid.hpp"
 #include "granum/neighbor/verlet_list.hpp"
 #include "granum/observe/measures.hpp"
@@ -61,6 +66,12 @@ inline size_distribution size_distribution_named(std::string_view name) {
                                              "'; expected uniform, bidisperse or lognormal"));
 }
 
+/// How the compressed packing is relaxed at its final box.
+enum class relaxation_method {
+  dynamics,  ///< damped dynamics until E_kin/E_pot < relaxation_threshold (the seed's way)
+  fire,      ///< FIRE to a force balance (max particle force ≤ relaxation_tolerance × f̄), at rest
+};
+
 struct packing_options {
   std::size_t particles = 1000;
   double packing_fraction = 0.85;
@@ -72,8 +83,10 @@ struct packing_options {
   double time_step = 0;                ///< [s]; 0: t_c/50 of the lightest pair
   double insertion_fraction = 0.3;     ///< packing fraction of the insertion box
   double compression_inertial_number = 1e-3;
-  double relaxation_threshold = 1e-8;  ///< stop relaxing when E_kin/E_pot is below this
-  std::size_t max_relaxation_steps = 5'000'000;
+  relaxation_method relaxation = relaxation_method::dynamics;
+  double relaxation_threshold = 1e-8;  ///< dynamics: stop relaxing when E_kin/E_pot is below this
+  double relaxation_tolerance = 1e-10;  ///< fire: max particle force over the mean contact force
+  std::size_t max_relaxation_steps = 5'000'000;  ///< time steps or FIRE iterations
   double initial_speed = 1e-3;  ///< random velocities, in units of r_min/t_c
   std::uint64_t seed = 1;
   int threads = 1;
@@ -88,7 +101,8 @@ struct packing {
   double ekin_over_epot = 0;
   double pressure = 0;
   std::size_t compression_steps = 0;
-  std::size_t relaxation_steps = 0;
+  std::size_t relaxation_steps = 0;  ///< time steps (dynamics) or FIRE iterations
+  relaxation_method relaxation = relaxation_method::dynamics;
   double time_step = 0;
   std::vector<std::string> warnings;
 };
@@ -142,6 +156,8 @@ inline void check(const packing_options& o, int dimension) {
   require_non_negative("background damping", o.background_damping);
   require_non_negative("time step", o.time_step);
   require_positive("relaxation threshold", o.relaxation_threshold);
+  require_positive("relaxation tolerance", o.relaxation_tolerance);
+  if (o.max_relaxation_steps == 0) throw invalid_input("max_relaxation_steps must be at least 1");
   require_positive("compression inertial number", o.compression_inertial_number);
   require_non_negative("initial speed", o.initial_speed);
   const double insertion_limit = dimension == 2 ? 0.5 : 0.35;  // below random sequential jamming
@@ -279,28 +295,50 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
   out.compression_steps = compressed.steps;
   for (auto& w : compressed.warnings) out.warnings.push_back(w);
 
-  // relaxation at the final box until E_kin/E_pot < threshold
-  // Below jamming E_pot vanishes and the ratio cannot fall: such a packing counts as relaxed when
-  // E_kin is below the threshold times the energy of an overlap of 1e-3 r̄ at every particle.
+  // relaxation at the final box: FIRE to a force balance, or dynamics until E_kin/E_pot <
+  // threshold. Below jamming E_pot vanishes and the ratio cannot fall: such a packing counts as
+  // relaxed when E_kin is below the threshold times the energy of an overlap of 1e-3 r̄ at every
+  // particle (dynamics) or when its overlaps reach round-off (FIRE's unjammed state).
   double ratio = 0;
   bool unjammed = false;
-  const double unjammed_energy = o.relaxation_threshold * double(o.particles) * 0.5 *
-                                 stiffness_scale * std::pow(0.5e-3 * mean_diameter, 2);
-  auto relaxed = [&](const auto& s, const auto& q, const step_info&) {
-    const double epot = s.potential_energy(q);
-    const double ekin = s.kinetic_energy(q);
-    ratio = epot > 0 ? ekin / epot : std::numeric_limits<double>::infinity();
-    unjammed = !(ratio < o.relaxation_threshold) && ekin < unjammed_energy;
-    return ratio < o.relaxation_threshold || unjammed;
-  };
-  auto relaxation = integrate_steps(velocity_verlet{}, sys, p, dt, o.max_relaxation_steps,
-                                    every(100, stop_when(relaxed)));
-  if (!relaxation.ok()) throw run_error("preparation failed while relaxing: " + relaxation.message);
-  out.relaxation_steps = relaxation.steps;
-  if (relaxation.status != run_status::stopped) {
-    out.warnings.push_back(granum::detail::concat(
-        "relaxation stopped after ", relaxation.steps, " steps at E_kin/E_pot = ", ratio,
-        ", above the threshold ", o.relaxation_threshold));
+  out.relaxation = o.relaxation;
+  if (o.relaxation == relaxation_method::fire) {
+    // one more step of the box, which no longer changes its lengths: the compression's last
+    // strain rate would otherwise stay in the dashpots' affine velocity and in the stress
+    sys.advance_to(sys.boundary().time() + dt, p);
+    convergence criterion = convergence::relative(o.relaxation_tolerance);
+    criterion.max_iterations = o.max_relaxation_steps;
+    const auto m = minimize::minimize(sys, p, minimize::fire{}, criterion);
+    if (!std::isfinite(m.max_force))
+      throw run_error("preparation failed while relaxing: " + m.message);
+    out.relaxation_steps = m.iterations;
+    unjammed = m.converged() && m.message.rfind("unjammed", 0) == 0;
+    if (!m.converged()) {
+      out.warnings.push_back(granum::detail::concat(
+          "relaxation (FIRE) stopped after ", m.iterations, " iterations at max force / mean "
+          "contact force = ", m.residual, ", above the tolerance ", o.relaxation_tolerance,
+          m.message.empty() ? "" : ": ", m.message));
+    }
+  } else {
+    const double unjammed_energy = o.relaxation_threshold * double(o.particles) * 0.5 *
+                                   stiffness_scale * std::pow(0.5e-3 * mean_diameter, 2);
+    auto relaxed = [&](const auto& s, const auto& q, const step_info&) {
+      const double epot = s.potential_energy(q);
+      const double ekin = s.kinetic_energy(q);
+      ratio = epot > 0 ? ekin / epot : std::numeric_limits<double>::infinity();
+      unjammed = !(ratio < o.relaxation_threshold) && ekin < unjammed_energy;
+      return ratio < o.relaxation_threshold || unjammed;
+    };
+    auto relaxation = integrate_steps(velocity_verlet{}, sys, p, dt, o.max_relaxation_steps,
+                                      every(100, stop_when(relaxed)));
+    if (!relaxation.ok())
+      throw run_error("preparation failed while relaxing: " + relaxation.message);
+    out.relaxation_steps = relaxation.steps;
+    if (relaxation.status != run_status::stopped) {
+      out.warnings.push_back(granum::detail::concat(
+          "relaxation stopped after ", relaxation.steps, " steps at E_kin/E_pot = ", ratio,
+          ", above the threshold ", o.relaxation_threshold));
+    }
   }
 
   // wrap into the box (the list's image shifts follow) and measure
