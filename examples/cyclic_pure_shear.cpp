@@ -19,6 +19,9 @@
 #include <granum/run/cycles.hpp>
 
 #include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -42,6 +45,7 @@ struct config {
   double inertial_number = 1e-3, dt = 0;
   std::string input, output = "run", solver = "verlet", precision = "double", sizes = "uniform";
   double stiffness = 0, normal_damping = -1, tolerance = 1e-10;
+  double skin = neighbor::verlet_list_options{}.skin_fraction;
   std::size_t samples_per_cycle = 80, strain_steps_per_cycle = 80, vtk_every = 0,
               contacts_every = 0, checkpoint_every = 0;
   std::string restart;
@@ -92,6 +96,9 @@ config parse(int argc, char** argv) {
             "1e4 in 2D; 3D: from t_c and restitution");
   cl.number("--normal-damping", c.normal_damping, "normal dashpot [N s/m]",
             "0.2938 in 2D; 3D: from t_c and restitution");
+  cl.number("--skin", c.skin,
+            "neighbour-list skin as a fraction of the largest radius (cost only: the forces are "
+            "the same to rounding)");
   cl.number("--background-damping", o.background_damping,
             "background friction on the peculiar velocity [N s/m]");
   cl.number("--relaxation-threshold", o.relaxation_threshold,
@@ -142,6 +149,7 @@ config parse(int argc, char** argv) {
       {cl.given("--normal-damping") && c.normal_damping < 0,
        "--normal-damping must be non-negative"},
       {o.background_damping < 0, "--background-damping must be non-negative"},
+      {c.skin < 0, "--skin must be non-negative"},
       {!(o.relaxation_threshold > 0), "--relaxation-threshold must be positive"},
       {!(c.tolerance > 0), "--tolerance must be positive"},
       {c.statics() && c.precision == "float",
@@ -162,6 +170,112 @@ std::pair<double, double> material(const config& c) {
                                            : contact::parameters_from_collision(
                                                  6.53e-4, 0.8, contact::reduced_mass(m, m));
   return {c.stiffness > 0 ? c.stiffness : k, c.normal_damping >= 0 ? c.normal_damping : gamma};
+}
+
+/// "45 s", "12 min", "3.2 h", "2.1 days".
+std::string duration_text(double seconds) {
+  char text[32];
+  if (seconds < 120)
+    std::snprintf(text, sizeof text, "%.2g s", seconds);
+  else if (seconds < 7200)
+    std::snprintf(text, sizeof text, "%.0f min", seconds / 60);
+  else if (seconds < 172800)
+    std::snprintf(text, sizeof text, "%.1f h", seconds / 3600);
+  else
+    std::snprintf(text, sizeof text, "%.3g days", seconds / 86400);
+  return text;
+}
+
+/// What the shear run will cost, from a rate timed before it starts on a copy of the system and
+/// the particles (the run's own are not touched, so that a restart stays bit for bit).
+struct cost_estimate {
+  std::size_t steps = 0;        ///< steps left (statics: minimisations left)
+  double particle_steps = 0;    ///< steps × particles
+  std::size_t timed_steps = 0;  ///< steps (statics: strain steps) of the timed burst
+  double timed_seconds = 0;     ///< its wall time
+  double seconds() const { return double(steps) * timed_seconds / double(timed_steps); }
+
+  io::json description(bool statics, std::size_t particles) const {
+    io::json j = {{"steps", steps},
+                  {"particle_steps", particle_steps},
+                  {"seconds", seconds()},
+                  {"timed_steps", timed_steps},
+                  {"timed_seconds", timed_seconds}};
+    if (statics)
+      j.update({{"seconds_per_strain_step", timed_seconds / double(timed_steps)},
+                {"method",
+                 "one strain step (affine step and minimisation) timed on a copy of "
+                 "the system before the run"}});
+    else
+      j.update(
+          {{"particle_steps_per_second", double(timed_steps) * double(particles) / timed_seconds},
+           {"method",
+            "a burst of time steps timed on a copy of the system before the run "
+            "(the step alone: observers and output not included)"}});
+    return j;
+  }
+
+  std::string text(bool statics, std::size_t particles) const {
+    char line[256];
+    if (statics)
+      std::snprintf(line, sizeof line,
+                    "cost estimate: %zu minimisations of %zu particles, about %s at %.3g s each "
+                    "(one strain step timed)",
+                    steps, particles, duration_text(seconds()).c_str(),
+                    timed_seconds / double(timed_steps));
+    else
+      std::snprintf(line, sizeof line,
+                    "cost estimate: %zu steps of %zu particles = %.3g particle-steps, about %s "
+                    "at %.3g particle-steps/s (%zu steps timed)",
+                    steps, particles, particle_steps, duration_text(seconds()).c_str(),
+                    double(timed_steps) * double(particles) / timed_seconds, timed_steps);
+    return line;
+  }
+};
+
+/// Times velocity-Verlet steps of dt on `trial` (a copy of the run's system) and q (a copy of
+/// its particles): bursts of doubling length until 0.2 s have passed or `steps_left` are done;
+/// an unstable step ends it (the run's own guard reports that).
+template <class System, class Particles>
+cost_estimate time_dynamics(System& trial, Particles q, double dt, std::size_t steps_left) {
+  using clock = std::chrono::steady_clock;
+  cost_estimate e;
+  e.steps = steps_left;
+  e.particle_steps = double(steps_left) * double(q.size());
+  trial.prepare(q);  // the list's first build and the first forces, not timed
+  const double t0 = trial.boundary().time();
+  const auto start = clock::now();
+  for (std::size_t burst = 4; e.timed_steps < std::max<std::size_t>(steps_left, 1); burst *= 2) {
+    bool stable = true;
+    for (std::size_t k = 0; k < burst && stable; ++k, ++e.timed_steps)
+      stable =
+          std::isfinite(velocity_verlet{}.do_step(trial, q, t0 + double(e.timed_steps) * dt, dt));
+    e.timed_seconds = std::chrono::duration<double>(clock::now() - start).count();
+    if (!stable || e.timed_seconds > 0.2) break;
+  }
+  e.timed_seconds = std::max(e.timed_seconds, 1e-9);
+  return e;
+}
+
+/// Times one strain step of the quasi-static protocol on copies, as time_dynamics does.
+template <class System, class Particles, class Solver>
+cost_estimate time_statics(System& trial, Particles q, const quasi_static<Solver>& protocol,
+                           std::size_t minimisations_left) {
+  cost_estimate e;
+  e.steps = minimisations_left;
+  e.particle_steps = double(minimisations_left) * double(q.size());
+  trial.prepare(q);
+  const auto start = std::chrono::steady_clock::now();
+  trial.advance_to(trial.boundary().time() + trial.boundary().protocol().period() /
+                                                 double(protocol.strain_steps_per_cycle),
+                   q);
+  for (auto& v : q.velocities()) v.setZero();
+  trial.boundary().hold();
+  minimize::minimize(trial, q, protocol.solver, protocol.criteria);
+  e.timed_steps = 1;
+  e.timed_seconds = std::max(
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1e-9);
+  return e;
 }
 
 template <Scalar S, int D>
@@ -224,14 +338,33 @@ int run(const config& c) {
   // statics: the protocol's time is a parameter of the box path (one unit per strain step)
   const double cycle_time = double(steps_per_cycle) * (c.statics() ? 1.0 : dt);
   using shear = boundary::pure_shear<D, boundary::any_stretch>;
-  granum::particle_system sys(
-      law,
-      boundary::periodic_box<D, shear>(
-          shear(lengths, boundary::make_stretch(profile, c.amplitude, cycle_time))),
-      neighbor::verlet_list<D>{}, damping::background_friction<S>(S(o.background_damping)),
-      system_options{.track_energy = !c.untracked, .threads = o.threads});
+  using box_type = boundary::periodic_box<D, shear>;
+  const auto make_system = [&](const box_type& box) {
+    return granum::particle_system(
+        law, box, neighbor::verlet_list<D>({.skin_fraction = c.skin}),
+        damping::background_friction<S>(S(o.background_damping)),
+        system_options{.track_energy = !c.untracked, .threads = o.threads});
+  };
+  auto sys = make_system(
+      box_type(shear(lengths, boundary::make_stretch(profile, c.amplitude, cycle_time))));
   run_state state;
   if (saved) io::restore_system(*saved, sys, p), state = load_run_state(*saved);
+  const auto quasi_static_protocol = [&] {
+    return quasi_static<minimize::any_minimizer>{
+        steps_per_cycle, minimize::make_minimizer(c.solver), convergence::relative(c.tolerance)};
+  };
+
+  // what the shear will cost, timed on copies before anything is written
+  {
+    auto trial = make_system(sys.boundary());
+    const std::size_t total = granum::detail::total_steps(steps_per_cycle, c.cycles),
+                      left = total - std::min(total, saved ? state.step : 0);
+    const cost_estimate e = c.statics()
+                                ? time_statics(trial, p, quasi_static_protocol(), left + !saved)
+                                : time_dynamics(trial, p, dt, left);
+    summary["cost_estimate"] = e.description(c.statics(), p.size());
+    if (!c.quiet) std::cerr << e.text(c.statics(), p.size()) << '\n';
+  }
   // the input and the protocol are valid: only now is anything written
   output_directory out = saved ? output_directory(c.output, load_output_lengths(*saved, c.output))
                                : output_directory(c.output);
@@ -263,16 +396,16 @@ int run(const config& c) {
       });
   install_stop_signals();
   const auto run_start = std::chrono::steady_clock::now();
+  const std::clock_t cpu_start = std::clock();
   run_result result;
   if (!c.statics()) {
     result = run_cycles(dynamics<>{dt, steps_per_cycle, c.samples_per_cycle}, sys, p, c.cycles,
                         state, trace, cycles, balance, vtk, contacts, progress, writer);
   } else {
     solver_costs costs(out);
-    const quasi_static<minimize::any_minimizer> aqs{
-        steps_per_cycle, minimize::make_minimizer(c.solver), convergence::relative(c.tolerance)};
-    result = run_cycles(aqs, sys, p, c.cycles, state, costs, trace, cycles, vtk, contacts,
-                        progress, writer);
+    const auto aqs = quasi_static_protocol();
+    result = run_cycles(aqs, sys, p, c.cycles, state, costs, trace, cycles, vtk, contacts, progress,
+                        writer);
   }
   out.close();
   warnings.insert(warnings.end(), result.warnings.begin(), result.warnings.end());
@@ -281,31 +414,48 @@ int run(const config& c) {
   const auto now = std::chrono::steady_clock::now();
   const double wall = std::chrono::duration<double>(now - wall_start).count(),
                shear_wall = std::chrono::duration<double>(now - run_start).count();
+  const double shear_cpu = double(std::clock() - cpu_start) / CLOCKS_PER_SEC;
 
   // 4. summary.json
   auto& params = summary["parameters"];
-  params = {{"dimension", D}, {"precision", c.precision}, {"solver", c.solver},
-            {"particles", p.size()}, {"packing_fraction_target", o.packing_fraction},
-            {"cycles", c.cycles}, {"amplitude", c.amplitude}, {"profile", c.profile},
+  params = {{"dimension", D},
+            {"precision", c.precision},
+            {"solver", c.solver},
+            {"particles", p.size()},
+            {"packing_fraction_target", o.packing_fraction},
+            {"cycles", c.cycles},
+            {"amplitude", c.amplitude},
+            {"profile", c.profile},
             {"peak_gamma", boundary::peak_shear_strain(profile, c.amplitude)}};
   params[c.statics() ? "strain_steps_per_cycle" : "steps_per_cycle"] = steps_per_cycle;
   if (c.statics())
     params.update({{"tolerance", c.tolerance},
                    {"convergence", "max particle force <= tolerance x mean contact force"}});
   else
-    params.update({{"inertial_number_target", c.inertial_number}, {"time_step", dt},
+    params.update({{"inertial_number_target", c.inertial_number},
+                   {"time_step", dt},
                    {"samples_per_cycle", c.samples_per_cycle}});
-  params.update({{"seed", o.seed}, {"threads", o.threads}, {"size_distribution", c.sizes},
-                 {"min_radius", o.min_radius}, {"max_radius", o.max_radius},
-                 {"density", o.density}, {"normal_stiffness", k}, {"normal_damping", gamma_n},
-                 {"background_damping", o.background_damping}, {"dashpot_velocity", "full"},
+  params.update({{"seed", o.seed},
+                 {"threads", o.threads},
+                 {"size_distribution", c.sizes},
+                 {"min_radius", o.min_radius},
+                 {"max_radius", o.max_radius},
+                 {"density", o.density},
+                 {"normal_stiffness", k},
+                 {"normal_damping", gamma_n},
+                 {"background_damping", o.background_damping},
+                 {"skin_fraction", c.skin},
+                 {"dashpot_velocity", "full"},
                  {"background_friction_frame", "affine"},
-                 {"relaxation_threshold", o.relaxation_threshold}, {"input", c.input}});
+                 {"relaxation_threshold", o.relaxation_threshold},
+                 {"input", c.input}});
   summary["build"] = io::build_description();
   if (writer.signal) result.message = writer.interruption();
   summary.update(io::run_outcome(result, p.size(), shear_wall, c.statics(),
                                  writer.signal ? "interrupted" : ""));
-  summary.update({{"wall_time_seconds", wall}, {"initial_pressure", p0}});
+  summary.update({{"shear_cpu_time_seconds", shear_cpu},  // every thread's, as std::clock
+                  {"wall_time_seconds", wall},
+                  {"initial_pressure", p0}});
   if (!c.statics()) {
     const auto tracked = [&](double v) {
       return c.untracked ? io::json("not tracked (--no-energy-tracking)") : io::json(v);

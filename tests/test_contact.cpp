@@ -1,8 +1,16 @@
 // Contact laws: the force is the derivative of the energy, the stiffness that of the force; the
-// fabric, anisotropy, coordination and rattlers of small known configurations.
+// fabric, anisotropy, coordination and rattlers of small known configurations, and the
+// coordination columns trace.csv writes for them.
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include <granum/run/observers.hpp>
 
 #include "support.hpp"
 
@@ -85,6 +93,34 @@ observe::fabric_measure<2> fabric_of(const particles<double, 2>& p, const vec<do
                               boundary::periodic_box<2>(box), neighbor::all_pairs{});
   sys.prepare(q);
   return observe::fabric(sys, q);
+}
+
+/// The one row trace.csv holds for p at rest in a fixed box, by column name; the header's last
+/// column in `last`.
+std::map<std::string, double> trace_row(const particles<double, 2>& p, const vec<double, 2>& box,
+                                        std::string& last) {
+  namespace fs = std::filesystem;
+  auto q = p;
+  granum::particle_system sys(contact::linear_spring_dashpot<double>(1e4, 0.0),
+                              boundary::periodic_box<2>(box), neighbor::all_pairs{});
+  sys.prepare(q);
+  const fs::path dir = fs::temp_directory_path() / "granum_test_contact_trace";
+  fs::remove_all(dir);
+  {
+    output_directory out(dir);
+    trace_recorder<2> trace(out, {2 * fabric_radius, 20.0});
+    trace(sys, q, step_info{0, 0.0, 1e-5});
+  }
+  std::ifstream in(dir / "trace.csv");
+  std::string header, row;
+  std::getline(in, header), std::getline(in, row);
+  std::map<std::string, double> values;
+  std::istringstream names(header), numbers(row);
+  for (std::string name, number;
+       std::getline(names, name, ',') && std::getline(numbers, number, ',');)
+    values[name] = std::stod(number), last = name;
+  fs::remove_all(dir);
+  return values;
 }
 
 /// A triangular lattice stretched along x: bonds (a_x, 0) and (a_x/2, ±h), all six touching
@@ -192,4 +228,12 @@ TEST_CASE("fabric: a stretched triangular crystal, with a vacancy and a rattler 
   CHECK(k.coordination == doctest::Approx(2 * (contacts + 1) / n));
   CHECK(k.rattlers == 1);
   CHECK(k.coordination_without_rattlers == doctest::Approx(2 * contacts / (n - 1)));
+
+  // trace.csv writes both coordinations, the rattler-free one as its last column
+  std::string last;
+  const auto row = trace_row(s, box, last);
+  CHECK(last == "coordination_without_rattlers");
+  CHECK(row.at("coordination") == doctest::Approx(2 * (contacts + 1) / n));
+  CHECK(row.at("coordination_without_rattlers") == doctest::Approx(2 * contacts / (n - 1)));
+  CHECK(trace_row(p, box, last).at("coordination_without_rattlers") == doctest::Approx(6.0));
 }

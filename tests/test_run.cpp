@@ -1,13 +1,15 @@
 // The cyclic drivers and their observers (granum/run): a run stopped, its outputs cut back to a
 // checkpoint's lengths and resumed from its progress value writes bit for bit what an
 // uninterrupted run writes; the contact network's rows give back the contact stress; the steps
-// per cycle chosen for an inertial number give that inertial number.
+// per cycle chosen for an inertial number give that inertial number; a shear that breaks the
+// minimum image stops at the analytic limit with its reason.
 #include <doctest/doctest.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <numbers>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -308,4 +310,38 @@ TEST_CASE("a stretch chosen at run time is the typed stretch, bit for bit") {
     CHECK(ramp.stretch(t) == boundary::linear_ramp{g, cycle}.stretch(t));
   }
   CHECK(one_sided.period() == cycle);
+}
+
+TEST_CASE("cyclic pure shear that reaches the minimum-image limit stops with the reason and time") {
+  // four disks 4 r apart in a box of 8 r: they never touch (λ ≤ 1 + 2g < 2), so the box alone
+  // decides. L_y = L_y0/λ, λ = 1 + g (1 − cos(π t/T_half)); the minimum image holds while
+  // L_y > 2 r_list, r_list = 2 r + skin (skin r/4): it fails at λ* = L_y0/(2 r_list).
+  const double r = 0.01, side = 8 * r, g = 0.45, cycle = 1.0, dt = 1e-3;
+  particles<double, 2> p;
+  for (double x : {2 * r, 6 * r})
+    for (double y : {2 * r, 6 * r}) p.add_with_density(vec<double, 2>{x, y}, r, 20.0);
+  using shear = boundary::pure_shear<2, boundary::any_stretch>;
+  granum::particle_system sys(
+      contact::linear_spring_dashpot<double>(1e4, 0.0),
+      boundary::periodic_box<2, shear>(
+          shear(testing::cube<2>(side),
+                boundary::make_stretch(boundary::stretch_profile::one_sided, g, cycle))),
+      neighbor::verlet_list<2>{});
+  const double range = 2 * r + 0.25 * r, limit = side / (2 * range);
+  const double t_limit = 0.5 * cycle / std::numbers::pi * std::acos(1 - (limit - 1) / g);
+  REQUIRE(limit < 1 + 2 * g);
+  std::string message;
+  try {
+    run_cycles(dynamics<>{dt, 1000, 100}, sys, p, 1);
+  } catch (const run_error& e) {
+    message = e.what();
+  }
+  INFO(message);
+  REQUIRE(message.find("minimum image became invalid at t = ") != std::string::npos);
+  CHECK(message.find("the deformation is too large for this box") != std::string::npos);
+  const double t = std::stod(message.substr(message.find("at t = ") + 7));
+  // refused at the first step that ends beyond the limit
+  CHECK(t >= t_limit);
+  CHECK(t < t_limit + dt * (1 + 1e-9));
+  CHECK(sys.boundary().lengths()[1] <= 2 * range);
 }

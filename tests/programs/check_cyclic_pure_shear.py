@@ -17,10 +17,10 @@ import sys
 
 HEADER_2D = ("step,time,cycle,gamma,eps_xx,eps_yy,Lx,Ly,sigma_xx,sigma_yy,sigma_xy,p,tau,"
              "tau_over_p,fabric_xx,fabric_yy,fabric_xy,coordination,ekin,epot,ekin_over_epot,"
-             "inertial_number")
+             "inertial_number,coordination_without_rattlers")
 HEADER_3D = ("step,time,cycle,gamma,eps_xx,eps_yy,eps_zz,Lx,Ly,Lz,sigma_xx,sigma_yy,sigma_zz,"
              "sigma_xy,p,tau,tau_over_p,fabric_xx,fabric_yy,fabric_zz,fabric_xy,coordination,"
-             "ekin,epot,ekin_over_epot,inertial_number")
+             "ekin,epot,ekin_over_epot,inertial_number,coordination_without_rattlers")
 CYCLES = "cycle,step,p,tau,tau_over_p,fabric_anisotropy,coordination,ekin_over_epot"
 failures = []
 
@@ -105,6 +105,22 @@ def main():
           f"summary records granum {build.get('granum_version')}, {build.get('compiler')}, "
           f"{build.get('build_type')} flags '{build.get('flags')}', threads and seed")
     check(summary["energy_balance_error"] < 1e-2, f"energy balance error {summary['energy_balance_error']:.2e} < 1e-2")
+    # without rattlers every kept disk has at least D + 1 = 3 contacts: Z' = 0 or Z' >= 3, and
+    # Z' N' = 2 N_c' <= 2 N_c = Z N with N' <= N
+    z_free = [float(t["coordination_without_rattlers"]) for t in trace]
+    check(all(z == 0 or z >= 3 for z in z_free), f"rattler-free coordination 0 or >= 3 "
+          f"(from {min(z_free):.3f} to {max(z_free):.3f})")
+    # the cost estimate, timed before the run: the steps it counts are the run's, its rate is a
+    # measured one; the seconds within a factor 10 of the run's (a generous bound: the machine
+    # is shared and the estimate leaves out the observers, which cost more at 200 disks)
+    estimate = summary.get("cost_estimate", {})
+    check(estimate.get("steps") == summary["steps"]
+          and estimate.get("particle_steps") == summary["steps"] * len(radii),
+          f"cost estimate counts the run's {summary['steps']} steps of {len(radii)} disks")
+    ratio = summary["shear_wall_time_seconds"] / estimate.get("seconds", float("inf"))
+    check(estimate.get("timed_steps", 0) > 0 and 0.1 < ratio < 10,
+          f"estimated {estimate.get('seconds', 0):.3g} s for a shear of "
+          f"{summary['shear_wall_time_seconds']:.3g} s")
 
     # tau follows the strain rate: positive while loading, negative while unloading, checked where
     # the one-sided profile shears fastest (a quarter and three quarters of a cycle); at the turning
@@ -190,8 +206,10 @@ def main():
     # restart from a packing file
     again = os.path.join(scratch, "again")
     r = run(program, "--input", os.path.join(out, "packing_final.csv"), "--cycles", "1",
-            "--samples-per-cycle", "40", "--output", again, "--quiet", "--no-plots", "--threads", "1")
+            "--samples-per-cycle", "40", "--output", again, "--no-plots", "--threads", "1")
     check(r.returncode == 0 and len(rows(os.path.join(again, "trace.csv"))) == 41, "runs from --input")
+    check(0 <= r.stderr.find("cost estimate: ") < r.stderr.find("done: "),
+          "without --quiet the cost estimate is printed before the run")
 
     # the quasi-static path: a static solver, one row per strain step, and the moduli
     static = os.path.join(scratch, "static")
@@ -206,6 +224,8 @@ def main():
     static_summary = json.load(open(os.path.join(static, "summary.json")))
     check(static_summary["force_evaluations"] > 0 and "iterations" in static_summary,
           "static summary has iterations and evaluations")
+    check(static_summary.get("cost_estimate", {}).get("steps") == 2 * 20 + 1,
+          "static cost estimate counts the run's 41 minimisations")
     costs = rows(os.path.join(static, "solver_steps.csv"))
     check(len(costs) == 2 * 20 + 1 and all(c["status"] == "converged" for c in costs),
           "solver_steps.csv: one converged minimisation per strain step")

@@ -1,7 +1,8 @@
 #pragma once
 // Observers of the cyclic drivers (run/cycles.hpp), one call signature for dynamics and statics:
 //   trace_recorder<D>    trace.csv, one row per sample: strain, box, stress, fabric,
-//                        coordination, energies, inertial number (statics: time, E_kin and I are 0)
+//                        coordination, energies, inertial number (statics: time, E_kin and I
+//                        are 0), the coordination without rattlers
 //   cycle_recorder       cycles.csv, the state at the start of every cycle
 //   energy_balance       the drift of E_kin + E_pot + dissipated − work (dynamics)
 //   solver_costs         solver_steps.csv, the cost of every minimisation (statics), flushed per
@@ -54,7 +55,8 @@ struct trace_options {
 };
 
 /// trace.csv: step,time,cycle,gamma,eps_αα…,L_α…,sigma_αα…,sigma_xy,p,tau,tau_over_p,
-/// fabric_αα…,fabric_xy,coordination,ekin,epot,ekin_over_epot,inertial_number.
+/// fabric_αα…,fabric_xy,coordination,ekin,epot,ekin_over_epot,inertial_number,
+/// coordination_without_rattlers (2 N_c'/(N − N_r), observe::fabric's rattlers removed).
 template <int D>
 class trace_recorder {
  public:
@@ -67,7 +69,8 @@ class trace_recorder {
     return "step,time,cycle,gamma," + axis_columns(D, "eps_") + "," + axis_columns(D, "L", false) +
            "," + axis_columns(D, "sigma_") + ",sigma_xy,p,tau,tau_over_p," +
            axis_columns(D, "fabric_") +
-           ",fabric_xy,coordination,ekin,epot,ekin_over_epot,inertial_number\n";
+           ",fabric_xy,coordination,ekin,epot,ekin_over_epot,inertial_number,"
+           "coordination_without_rattlers\n";
   }
 
   template <class System, class Particles>
@@ -102,7 +105,8 @@ class trace_recorder {
     for (int a = 0; a < D; ++a) o << ',' << exact(fab.tensor(a, a));
     o << ',' << exact(fab.tensor(0, 1)) << ',' << exact(fab.coordination) << ','
       << exact(statics ? 0.0 : e.kinetic) << ',' << exact(e.potential) << ','
-      << exact(statics ? 0.0 : e.ratio) << ',' << exact(inertial) << '\n';
+      << exact(statics ? 0.0 : e.ratio) << ',' << exact(inertial) << ','
+      << exact(fab.coordination_without_rattlers) << '\n';
   }
 
   /// "the inertial number exceeded the target ... from step ... on (maximum ...)", or empty.
