@@ -234,7 +234,8 @@ struct cost_estimate {
 };
 
 /// Times velocity-Verlet steps of dt on `trial` (a copy of the run's system) and q (a copy of
-/// its particles): bursts of doubling length until 0.2 s have passed or `steps_left` are done;
+/// its particles): bursts of doubling length until 0.2 s have passed or 1 % of `steps_left`
+/// (at least 64 steps) are done, so that the estimate costs at most about 1 % of a short run;
 /// an unstable step ends it (the run's own guard reports that).
 template <class System, class Particles>
 cost_estimate time_dynamics(System& trial, Particles q, double dt, std::size_t steps_left) {
@@ -245,7 +246,8 @@ cost_estimate time_dynamics(System& trial, Particles q, double dt, std::size_t s
   trial.prepare(q);  // the list's first build and the first forces, not timed
   const double t0 = trial.boundary().time();
   const auto start = clock::now();
-  for (std::size_t burst = 4; e.timed_steps < std::max<std::size_t>(steps_left, 1); burst *= 2) {
+  const std::size_t most = std::max<std::size_t>(steps_left / 100, 64);
+  for (std::size_t burst = 4; e.timed_steps < most; burst *= 2) {
     bool stable = true;
     for (std::size_t k = 0; k < burst && stable; ++k, ++e.timed_steps)
       stable =
