@@ -43,7 +43,8 @@ struct config {
   std::string profile = "one-sided";
   std::size_t steps_per_cycle = 0;  // 0: from the inertial number
   double inertial_number = 1e-3, dt = 0;
-  std::string input, output = "run", solver = "verlet", precision = "double", sizes = "uniform";
+  std::string input, output = "run", solver = "verlet", precision = "double", sizes = "uniform",
+              relaxation = "dynamics";
   double stiffness = 0, normal_damping = -1, tolerance = 1e-10;
   double skin = neighbor::verlet_list_options{}.skin_fraction;
   std::size_t samples_per_cycle = 80, strain_steps_per_cycle = 80, vtk_every = 0,
@@ -101,8 +102,12 @@ config parse(int argc, char** argv) {
             "the same to rounding)");
   cl.number("--background-damping", o.background_damping,
             "background friction on the peculiar velocity [N s/m]");
+  cl.choice("--relaxation", c.relaxation, {"dynamics", "fire"},
+            "how the preparation relaxes the compressed packing: damped dynamics until "
+            "--relaxation-threshold (the seed's way), or FIRE to a force balance (faster; another "
+            "packing, of higher pressure)");
   cl.number("--relaxation-threshold", o.relaxation_threshold,
-            "the preparation relaxes until E_kin/E_pot is below this");
+            "dynamics relaxation: until E_kin/E_pot is below this");
   cl.integer("--samples-per-cycle", c.samples_per_cycle, "trace rows per cycle", 1, many);
   cl.integer("--vtk-every", c.vtk_every, "a VTK snapshot every this many samples (0: none)", 0,
              many);
@@ -133,6 +138,8 @@ config parse(int argc, char** argv) {
 
   if (!cl.given("--phi")) o.packing_fraction = c.dimension == 2 ? 0.85 : 0.68;
   o.sizes = prepare::size_distribution_named(c.sizes);
+  o.relaxation = c.relaxation == "fire" ? prepare::relaxation_method::fire
+                                        : prepare::relaxation_method::dynamics;
   o.time_step = c.dt;
   if (!cl.given("--cycles") && c.profile == "ramp") c.cycles = 1;
   const bool spc = cl.given("--steps-per-cycle"), inertial = cl.given("--inertial-number");
@@ -449,6 +456,7 @@ int run(const config& c) {
                  {"skin_fraction", c.skin},
                  {"dashpot_velocity", "full"},
                  {"background_friction_frame", "affine"},
+                 {"relaxation", c.relaxation},
                  {"relaxation_threshold", o.relaxation_threshold},
                  {"input", c.input}});
   summary["build"] = io::build_description();
