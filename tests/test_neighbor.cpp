@@ -90,8 +90,11 @@ TEST_CASE("a deformation that breaks the minimum image is refused with the reaso
       protocol(testing::cube<2>(0.08), boundary::linear_ramp{3.0, 0.01}));
   granum::particle_system sys(contact::linear_spring_dashpot<double>(1e4, 0.0), box,
                               neighbor::verlet_list<2>{});
-  CHECK_THROWS_WITH_AS(integrate_steps(velocity_verlet{}, sys, p, 1e-5, 1000),
-                       doctest::Contains("minimum image"), run_error);
+  // the system refuses the step (a run_error); the driver ends the run there and says why
+  const auto run = integrate_steps(velocity_verlet{}, sys, p, 1e-5, 1000);
+  CHECK(run.status == run_status::diverged);
+  CHECK(run.steps < 1000);
+  CHECK(run.message.find("minimum image became invalid") != std::string::npos);
 }
 
 namespace {

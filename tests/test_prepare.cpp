@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include <granum/prepare/random_packing.hpp>
+#include <granum/run/dynamics.hpp>
 #include "support.hpp"
 
 using namespace granum;
@@ -196,5 +197,22 @@ TEST_CASE("preparation near jamming (φ = 0.84) and very dense (φ = 0.95): meas
     CHECK(std::isfinite(a.ekin_over_epot));
     // jammed and relaxed, or a warning that names why not
     CHECK(((a.pressure > 0 && a.ekin_over_epot < o.relaxation_threshold) || !a.warnings.empty()));
+    // and one cycle of the seed's pure shear (g = 0.001, 4000 steps of t_c/50) runs through,
+    // with the stress finite at every sample
+    using shear = boundary::pure_shear<2, boundary::one_sided_cosine>;
+    const double dt = a.time_step, cycle = 4000 * dt;
+    granum::particle_system sheared(
+        table1, boundary::periodic_box<2, shear>(shear(a.box_lengths, {0.001, cycle})),
+        neighbor::verlet_list<2>{}, damping::background_friction<double>(0.0294));
+    auto q = a.particles;
+    bool finite = true;
+    const auto run = run_cycles(
+        dynamics<>{dt, 4000, 20}, sheared, q, 1, [&](const auto& s, const auto& x, const step_info&) {
+          finite = finite && std::isfinite(observe::pressure<2>(observe::stress(s, x)));
+        });
+    INFO(run.message);
+    CHECK(run.status == run_status::completed);
+    CHECK(run.steps == 4000);
+    CHECK(finite);
   }
 }

@@ -330,16 +330,15 @@ TEST_CASE("cyclic pure shear that reaches the minimum-image limit stops with the
   const double range = 2 * r + 0.25 * r, limit = side / (2 * range);
   const double t_limit = 0.5 * cycle / std::numbers::pi * std::acos(1 - (limit - 1) / g);
   REQUIRE(limit < 1 + 2 * g);
-  std::string message;
-  try {
-    run_cycles(dynamics<>{dt, 1000, 100}, sys, p, 1);
-  } catch (const run_error& e) {
-    message = e.what();
-  }
+  const auto result = run_cycles(dynamics<>{dt, 1000, 100}, sys, p, 1);
+  const std::string message = result.message;
   INFO(message);
+  CHECK(result.status == run_status::diverged);
+  CHECK(message.find("the run stopped at step " + std::to_string(result.steps + 1)) !=
+        std::string::npos);
   REQUIRE(message.find("minimum image became invalid at t = ") != std::string::npos);
   CHECK(message.find("the deformation is too large for this box") != std::string::npos);
-  const double t = std::stod(message.substr(message.find("at t = ") + 7));
+  const double t = std::stod(message.substr(message.find("invalid at t = ") + 14));
   // refused at the first step that ends beyond the limit
   CHECK(t >= t_limit);
   CHECK(t < t_limit + dt * (1 + 1e-9));

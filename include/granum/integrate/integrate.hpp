@@ -42,14 +42,25 @@ auto stop_when(Pred pred) {
 
 namespace detail {
 /// Step n of a run (from t0 + n dt to t0 + (n + 1) dt) with the drivers' divergence guard: false,
-/// with the result closed as diverged, when the kinetic energy is not finite or an overlap
-/// reached the system's divergence_overlap. Fills result.steps and result.time.
+/// with the result closed as diverged, when the kinetic energy is not finite, an overlap reached
+/// the system's divergence_overlap, or the step raised a run_error (then steps and time are those
+/// before it). Fills result.steps and result.time.
 template <class St, class System>
 bool guarded_step(const St& stepper, System& sys, typename System::particles_type& p, double t0,
                   double dt, std::size_t n, run_result& result) {
   const double t = t0 + double(n) * dt;
   const double t_next = t0 + double(n + 1) * dt;
-  const double kinetic = stepper.do_step(sys, p, t, t_next - t);
+  double kinetic = 0;
+  try {
+    kinetic = stepper.do_step(sys, p, t, t_next - t);
+  } catch (const run_error& e) {  // the step cannot be taken (e.g. the box broke the minimum image)
+    result.steps = n;
+    result.time = t;
+    result.status = run_status::diverged;
+    result.message = detail::concat("the run stopped at step ", n + 1, " (t = ", t_next,
+                                    " s): ", e.what());
+    return false;
+  }
   result.steps = n + 1;
   result.time = t_next;
   if (!std::isfinite(kinetic)) {
