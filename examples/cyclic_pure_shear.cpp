@@ -44,7 +44,7 @@ struct config {
   double stiffness = 0, normal_damping = -1, tolerance = 1e-10;
   std::size_t samples_per_cycle = 80, strain_steps_per_cycle = 80, vtk_every = 0,
               contacts_every = 0, checkpoint_every = 0;
-  std::string restart;
+  std::string restart, preconditioner = "block_jacobi", warm_start = "off";
   io::parameter_list flags;  // every flag's value but --restart's, for the checkpoint
   bool moduli = false, quiet = false, untracked = false, no_plots = false;
   bool statics() const { return solver != "verlet"; }
@@ -100,8 +100,13 @@ config parse(int argc, char** argv) {
   cl.integer("--vtk-every", c.vtk_every, "a VTK snapshot every this many samples (0: none)", 0,
              many);
   cl.choice("--solver", c.solver,
-            {"verlet", "fire", "fire2", "cg", "trust-region", "gradient-descent", "lbfgs"},
+            {"verlet", "fire", "fire2", "cg", "trust-region", "fire-newton", "gradient-descent",
+             "lbfgs"},
             "verlet (dynamics) or a static solver (athermal quasi-static steps)");
+  cl.choice("--preconditioner", c.preconditioner, {"none", "block_jacobi"},
+            "static solvers with Newton steps: preconditioner of the inner CG");
+  cl.choice("--warm-start", c.warm_start, {"on", "off"},
+            "static solvers: start each strain step from the previous step's non-affine response");
   cl.integer("--strain-steps-per-cycle", c.strain_steps_per_cycle,
              "strain steps per cycle of a static solver; costs go to solver_steps.csv", 1, many);
   cl.number("--tolerance", c.tolerance,
@@ -270,7 +275,9 @@ int run(const config& c) {
   } else {
     solver_costs costs(out);
     const quasi_static<minimize::any_minimizer> aqs{
-        steps_per_cycle, minimize::make_minimizer(c.solver), convergence::relative(c.tolerance)};
+        steps_per_cycle,
+        minimize::make_minimizer(c.solver, minimize::preconditioner_named(c.preconditioner)),
+        convergence::relative(c.tolerance), false, c.warm_start == "on"};
     result = run_cycles(aqs, sys, p, c.cycles, state, costs, trace, cycles, vtk, contacts,
                         progress, writer);
   }

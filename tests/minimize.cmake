@@ -6,6 +6,7 @@ add_executable(granum_minimize_tests
   minimize/test_aqs.cpp
   minimize/test_3d.cpp
   minimize/test_aqs_restart.cpp
+  minimize/test_preconditioner.cpp
 )
 target_link_libraries(granum_minimize_tests PRIVATE granum::granum doctest::doctest granum_warnings)
 add_test(NAME granum_minimize_tests COMMAND granum_minimize_tests)

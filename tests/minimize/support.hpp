@@ -21,6 +21,13 @@ struct scene {
   vec<double, D> lengths;
 };
 
+/// A periodic box of the seed's harmonic law (dashpot `damping`, statics ignore it), Verlet list.
+template <int D>
+auto periodic_system(const vec<double, D>& lengths, double damping = 0.0) {
+  return granum::particle_system(contact::linear_spring_dashpot<double>(stiffness, damping),
+                                 boundary::periodic_box<D>(lengths), neighbor::verlet_list<D>{});
+}
+
 /// n particles of radii uniform in [r_min, r_max] at uniformly random positions in a cube of
 /// packing fraction phi (overlapping: a start for minimisation).
 template <int D>

@@ -15,8 +15,7 @@ namespace gm = granum::minimize;
 
 template <int D>
 auto make_system(const vec<double, D>& lengths) {
-  return granum::particle_system(contact::linear_spring_dashpot<double>(testing::stiffness, 0.2938),
-                                 boundary::periodic_box<D>(lengths), neighbor::verlet_list<D>{});
+  return testing::periodic_system<D>(lengths, 0.2938);
 }
 
 // A law with forces only: no energy, no stiffness.

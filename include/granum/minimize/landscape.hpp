@@ -185,6 +185,19 @@ class landscape {
     ++products_;
   }
 
+  /// The D×D diagonal blocks of H at the last evaluation, H_kk = Σ_{c ∋ k} K_c, from the
+  /// contacts' stored curvature (needs keep_curvature); blocks[k] for particle k.
+  void diagonal_blocks(std::vector<mat<double, dimension>>& blocks) const requires has_hessian {
+    blocks.assign(size(), mat<double, dimension>::Zero());
+    for (const auto& c : state().curvature) {
+      const mat<double, dimension> nn = c.normal * c.normal.transpose();
+      const mat<double, dimension> k =
+          (c.stiffness + c.tension) * nn - c.tension * mat<double, dimension>::Identity();
+      blocks[c.i] += k;
+      blocks[c.j] += k;
+    }
+  }
+
   /// The contacts of the last evaluation.
   const std::vector<contact_curvature<dimension>>& curvature() const noexcept {
     return state().curvature;

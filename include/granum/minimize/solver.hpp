@@ -15,13 +15,15 @@
 #include "granum/minimize/driver.hpp"
 #include "granum/minimize/fire.hpp"
 #include "granum/minimize/gradient_descent.hpp"
+#include "granum/minimize/hybrid.hpp"
 #include "granum/minimize/lbfgs.hpp"
 #include "granum/minimize/nonlinear_cg.hpp"
 #include "granum/minimize/trust_region.hpp"
 
 namespace granum::minimize {
 
-using any_minimizer = std::variant<fire2, fire, nonlinear_cg, trust_region, gradient_descent
+using any_minimizer = std::variant<fire2, fire, nonlinear_cg, trust_region, fire_newton,
+                                   gradient_descent
 #if GRANUM_HAS_LBFGSPP
                                    ,
                                    lbfgs
@@ -31,18 +33,30 @@ using any_minimizer = std::variant<fire2, fire, nonlinear_cg, trust_region, grad
 /// The names make_minimizer accepts, separated by '|'.
 inline const char* minimizer_names() {
 #if GRANUM_HAS_LBFGSPP
-  return "fire|fire2|cg|trust-region|gradient-descent|lbfgs";
+  return "fire|fire2|cg|trust-region|fire-newton|gradient-descent|lbfgs";
 #else
-  return "fire|fire2|cg|trust-region|gradient-descent";
+  return "fire|fire2|cg|trust-region|fire-newton|gradient-descent";
 #endif
 }
 
-/// A minimiser with its published defaults, by name (see minimizer_names()).
-inline any_minimizer make_minimizer(std::string_view name) {
+/// A minimiser with its published defaults, by name (see minimizer_names()); the solvers with
+/// Newton steps take the preconditioner of their inner CG.
+inline any_minimizer make_minimizer(std::string_view name,
+                                    preconditioner_kind preconditioner =
+                                        trust_region_parameters{}.preconditioner) {
   if (name == "fire") return fire{};
   if (name == "fire2") return fire2{};
   if (name == "cg") return nonlinear_cg{};
-  if (name == "trust-region") return trust_region{};
+  if (name == "trust-region") {
+    trust_region t;
+    t.parameters.preconditioner = preconditioner;
+    return t;
+  }
+  if (name == "fire-newton") {
+    fire_newton h;
+    h.finish.parameters.preconditioner = preconditioner;
+    return h;
+  }
   if (name == "gradient-descent") return gradient_descent{};
 #if GRANUM_HAS_LBFGSPP
   if (name == "lbfgs") return lbfgs{};

@@ -17,7 +17,10 @@
 // A step that does not converge is reported in its minimize_result and counted (the result's
 // failed_steps and a warning; status not_converged); stop_on_failure ends the run there.
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <type_traits>
 #include <utility>
 
@@ -25,6 +28,7 @@
 #include "granum/core/convergence.hpp"
 #include "granum/core/error.hpp"
 #include "granum/core/run_result.hpp"
+#include "granum/core/vector.hpp"
 #include "granum/minimize/solver.hpp"
 #include "granum/run/dynamics.hpp"
 #include "granum/run/state.hpp"
@@ -39,7 +43,96 @@ struct quasi_static {
   Solver solver;
   convergence criteria{};
   bool stop_on_failure = false;  ///< end the run at the first step that does not converge
+  /// Start each strain step's minimisation from the affine map plus the previous step's
+  /// non-affine displacement, scaled by the ratio of the strain increments (see below).
+  bool warm_start = false;
 };
+
+namespace detail {
+
+/// The warm start of strain step k: with u_{k−1} = x_{k−1} − a_{k−1} the previous step's
+/// non-affine displacement (relaxed minus affinely mapped positions, minimum image) and
+/// e_k = Δ ln L the step's logarithmic strain increment, the minimisation starts from
+/// a_k + (e_k·e_{k−1} / e_{k−1}·e_{k−1}) u_{k−1}: the linear response extrapolated, exact between
+/// plastic events to first order in the strain step. The first strain step of a run (and the
+/// first after a resume) starts cold. Displacements are kept by particle id (the neighbour list
+/// may reorder the particles between steps).
+template <int D>
+class warm_start_state {
+ public:
+  using point = vec<double, D>;
+
+  /// After the affine map of step k: records the affine positions and adds the extrapolated
+  /// displacement. previous_lengths: the box before the map.
+  template <class System, class Particles>
+  void start_step(System& sys, Particles& p, const point& previous_lengths) {
+    const point lengths = sys.boundary().lengths().template cast<double>();
+    point increment;
+    for (int a = 0; a < D; ++a) increment[a] = std::log(lengths[a] / previous_lengths[a]);
+    const double norm = previous_increment_.squaredNorm();
+    const double ratio = have_displacement_ && norm > 0 ? increment.dot(previous_increment_) / norm
+                                                        : 0.0;
+    increment_ = increment;
+    const auto& ids = p.ids();
+    auto& x = p.positions();
+    affine_.resize(p.size());
+    index_of(ids);
+    bool outside = false;
+    for (std::size_t k = 0; k < p.size(); ++k) {
+      const std::size_t slot = slot_[k];
+      affine_[slot] = x[k].template cast<double>();
+      if (ratio != 0) {
+        const point moved = affine_[slot] + ratio * displacement_[slot];
+        x[k] = moved.template cast<typename std::remove_cvref_t<decltype(x[k])>::Scalar>();
+        if (!sys.boundary().contains(x[k])) {
+          x[k] = sys.boundary().wrap(x[k]);
+          outside = true;
+        }
+      }
+    }
+    if (outside) sys.update_neighbors(p);
+    started_ = true;
+  }
+
+  /// After the minimisation of a step begun by start_step: keeps its non-affine displacement.
+  template <class System, class Particles>
+  void end_step(const System& sys, const Particles& p) {
+    if (!started_) return;
+    index_of(p.ids());
+    displacement_.resize(p.size());
+    const auto& x = p.positions();
+    for (std::size_t k = 0; k < p.size(); ++k) {
+      const std::size_t slot = slot_[k];
+      displacement_[slot] = sys.boundary().minimum_image(
+          (x[k].template cast<double>() - affine_[slot]).eval());
+    }
+    previous_increment_ = increment_;
+    have_displacement_ = true;
+    started_ = false;
+  }
+
+ private:
+  /// slot_[k]: the storage slot of the particle at position k (its rank among the ids).
+  void index_of(const std::vector<std::int64_t>& ids) {
+    if (sorted_ids_.size() != ids.size()) {
+      sorted_ids_ = ids;
+      std::sort(sorted_ids_.begin(), sorted_ids_.end());
+    }
+    slot_.resize(ids.size());
+    for (std::size_t k = 0; k < ids.size(); ++k) {
+      slot_[k] = std::size_t(std::lower_bound(sorted_ids_.begin(), sorted_ids_.end(), ids[k]) -
+                             sorted_ids_.begin());
+    }
+  }
+
+  std::vector<point> affine_, displacement_;
+  std::vector<std::int64_t> sorted_ids_;
+  std::vector<std::size_t> slot_;
+  point increment_ = point::Zero(), previous_increment_ = point::Zero();
+  bool have_displacement_ = false, started_ = false;
+};
+
+}  // namespace detail
 
 template <class Solver, class System, class Particles, class... Observers>
 run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particles& p,
@@ -77,11 +170,18 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
     }
     return result;
   };
+  constexpr int D = System::dimension;
+  detail::warm_start_state<D> warm;
   for (std::size_t k = first; k <= total; ++k) {
-    if (k > 0) sys.advance_to(time_of(k), p);
+    if (k > 0) {
+      const vec<double, D> before = sys.boundary().lengths().template cast<double>();
+      sys.advance_to(time_of(k), p);
+      if (protocol.warm_start) warm.start_step(sys, p, before);
+    }
     for (auto& v : p.velocities()) v.setZero();
     sys.boundary().hold();
     const minimize_result r = minimize::minimize(sys, p, protocol.solver, protocol.criteria);
+    if (protocol.warm_start) warm.end_step(sys, p);
     state.step = k;
     state.cycle = k / per_cycle;
     state.iterations += r.iterations;
