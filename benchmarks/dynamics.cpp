@@ -302,6 +302,24 @@ void reference_step(benchmark::State& state) {
 
 }  // namespace
 
+/// The preparation of 1000 particles (seed 1, the program's defaults) with its relaxation by the
+/// damped dynamics (relax = 0) or by FIRE (relax = 1): the whole random_packing call.
+template <int D>
+void preparation(benchmark::State& state) {
+  prepare::packing_options o;
+  o.packing_fraction = D == 2 ? 0.85 : 0.68;
+  o.relaxation = state.range(0) ? prepare::relaxation_method::fire
+                                : prepare::relaxation_method::dynamics;
+  const double m = o.density * ball_volume<D>(o.min_radius);
+  const auto [k, gamma] = D == 2 ? contact::spring_dashpot_parameters{1e4, 0.2938}
+                                 : contact::parameters_from_collision(
+                                       6.53e-4, 0.8, contact::reduced_mass(m, m));
+  const contact::linear_spring_dashpot<double> law(k, gamma);
+  std::size_t relaxation = 0;
+  for (auto _ : state) relaxation = prepare::random_packing<double, D>(o, law).relaxation_steps;
+  state.counters["relaxation_steps"] = double(relaxation);
+}
+
 constexpr std::int64_t seed_n = 10000;
 BENCHMARK(forces<double, 2, law_kind::linear, true>)
     ->ArgsProduct({{seed_n}, {0, 1}})
@@ -353,5 +371,7 @@ BENCHMARK(step_order)
     ->ArgsProduct({{10000, 1000000}, {0, 1}})
     ->ArgNames({"N", "reorder"})
     ->UseRealTime();
+BENCHMARK(preparation<2>)->Arg(0)->Arg(1)->ArgName("fire")->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(preparation<3>)->Arg(0)->Arg(1)->ArgName("fire")->Iterations(1)->Unit(benchmark::kSecond);
 BENCHMARK(reference_step)->ArgsProduct({{10000}, {0, 1}})->ArgNames({"N", "energy"})->UseRealTime();
 BENCHMARK_MAIN();
