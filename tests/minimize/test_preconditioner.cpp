@@ -150,6 +150,16 @@ void check_block_jacobi(std::size_t n, double phi, std::uint64_t seed) {
   }
 }
 
+/// Contacts that overlap by more than 1e-9 of their contact distance: a pair left touching to
+/// round-off (|δ| ~ 1e-16 d, no force to speak of) may count in one minimum and not in another
+/// that agrees with it to the tolerance, depending on the last bits of the arithmetic.
+template <class System, class Particles>
+std::size_t firm_contacts(const System& sys, const Particles& p) {
+  std::size_t n = 0;
+  sys.for_each_contact(p, [&](const auto& c) { n += c.overlap > 1e-9 * (c.distance + c.overlap); });
+  return n;
+}
+
 /// One small isochoric step of a relaxed packing, minimised by the plain and the preconditioned
 /// trust region: the same contacts, energy and non-rattler positions.
 template <int D>
@@ -177,12 +187,16 @@ void check_same_minimum(std::size_t n, double phi, std::uint64_t seed) {
   MESSAGE(D << "D step: plain " << plain.r.iterations << " iterations, "
             << plain.r.hessian_vector_products << " HVPs; block-Jacobi " << jacobi.r.iterations
             << " iterations, " << jacobi.r.hessian_vector_products << " HVPs");
-  REQUIRE(plain.r.contacts == jacobi.r.contacts);
-  CHECK(jacobi.r.energy == doctest::Approx(plain.r.energy).epsilon(1e-12));
   auto after = make_shear_system<D>(s.lengths, 1e-6);
   auto q = plain.p;
   after.prepare(q);
   after.advance_to(1.0, q);
+  auto other = make_shear_system<D>(s.lengths, 1e-6);
+  auto qj = jacobi.p;
+  other.prepare(qj);
+  other.advance_to(1.0, qj);
+  REQUIRE(firm_contacts(after, q) == firm_contacts(other, qj));
+  CHECK(jacobi.r.energy == doctest::Approx(plain.r.energy).epsilon(1e-12));
   const auto ids = non_rattlers(after, q);
   // displacement error ~ residual force / the smallest stiffness of the non-rattlers' network:
   // bounded by the tolerance in units of the mean overlap f̄/k, times a floppiness margin 1e3
@@ -200,7 +214,7 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
   const auto s = relaxed<D>(n, phi, seed);
   struct run {
     std::vector<double> energy;
-    std::vector<std::size_t> contacts;
+    std::vector<std::size_t> contacts;  // firm ones (firm_contacts)
     std::vector<std::map<std::int64_t, vec<double, D>>> positions;
     std::vector<double> mean_force;
     std::vector<std::vector<std::int64_t>> non_rattlers;
@@ -217,7 +231,7 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
                                                        const step_info& info) {
       REQUIRE(info.relaxation->converged());
       out.energy.push_back(info.relaxation->energy);
-      out.contacts.push_back(info.relaxation->contacts);
+      out.contacts.push_back(firm_contacts(sy, q));
       out.positions.push_back(by_id(q));
       out.mean_force.push_back(info.relaxation->mean_contact_force);
       auto copy = q;
