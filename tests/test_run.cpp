@@ -19,7 +19,9 @@
 #include <granum/run/dynamics.hpp>
 #include <granum/run/observers.hpp>
 #include <granum/run/output.hpp>
+#include <granum/minimize/fire.hpp>
 #include <granum/run/protocol.hpp>
+#include <granum/run/quasi_static.hpp>
 
 #include "support.hpp"
 
@@ -343,4 +345,24 @@ TEST_CASE("cyclic pure shear that reaches the minimum-image limit stops with the
   CHECK(t >= t_limit);
   CHECK(t < t_limit + dt * (1 + 1e-9));
   CHECK(sys.boundary().lengths()[1] <= 2 * range);
+  // the quasi-static driver stops at the strain step that would break it, with the reason
+  particles<double, 2> q;
+  for (double x : {2 * r, 6 * r})
+    for (double y : {2 * r, 6 * r}) q.add_with_density(vec<double, 2>{x, y}, r, 20.0);
+  const std::size_t per_cycle = 80;  // the protocol's time: one unit per strain step
+  granum::particle_system statics(
+      contact::linear_spring_dashpot<double>(1e4, 0.0),
+      boundary::periodic_box<2, shear>(
+          shear(testing::cube<2>(side), boundary::make_stretch(boundary::stretch_profile::one_sided,
+                                                               g, double(per_cycle)))),
+      neighbor::verlet_list<2>{});
+  const auto aqs = run_cycles(
+      quasi_static<minimize::fire>{per_cycle, {}, convergence::relative(1e-10)}, statics, q, 1);
+  INFO(aqs.message);
+  CHECK(aqs.status == run_status::diverged);
+  REQUIRE(aqs.message.find("minimum image became invalid") != std::string::npos);
+  const double k = std::stod(aqs.message.substr(aqs.message.find("strain step ") + 12));
+  const double k_limit = double(per_cycle) * t_limit / cycle;  // the limit in strain steps
+  CHECK(k >= k_limit);
+  CHECK(k < k_limit + 1);
 }

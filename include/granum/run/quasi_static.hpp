@@ -175,7 +175,12 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
   for (std::size_t k = first; k <= total; ++k) {
     if (k > 0) {
       const vec<double, D> before = sys.boundary().lengths().template cast<double>();
-      sys.advance_to(time_of(k), p);
+      try {
+        sys.advance_to(time_of(k), p);
+      } catch (const run_error& e) {  // the box cannot take the step (e.g. the minimum image)
+        result.message = detail::concat("the run stopped at strain step ", k, ": ", e.what());
+        return close(run_status::diverged);
+      }
       if (protocol.warm_start) warm.start_step(sys, p, before);
     }
     for (auto& v : p.velocities()) v.setZero();
