@@ -77,6 +77,17 @@ vec<S, D> tangential_part(const vec<S, D>& u, const vec<S, D>& normal) noexcept 
   return u - u.dot(normal) * normal;
 }
 
+/// u turned into the plane normal to n with its length kept (zero if u is along n): how a stored
+/// tangential spring follows the pair's rotation.
+template <Scalar S, int D>
+vec<S, D> turned_into_plane(const vec<S, D>& u, const vec<S, D>& normal) noexcept {
+  const S length = u.norm();
+  if (!(length > S(0))) return u;
+  const vec<S, D> turned = tangential_part<S, D>(u, normal);
+  const S turned_length = turned.norm();
+  return turned_length > S(0) ? vec<S, D>(turned * (length / turned_length)) : vec<S, D>::Zero();
+}
+
 /// The history of a frictional contact: the stored tangential spring ξ [m].
 template <Scalar S, int D>
 struct tangential_spring {
@@ -126,14 +137,8 @@ struct linear_coulomb_friction {
   tangential_response<S, D> update(tangential_spring<S, D>& history,
                                    const tangential_contact<S, D>& c) const noexcept {
     vec<S, D>& xi = history.displacement;
-    const S length = xi.norm();
-    if (length > S(0)) {  // turn the spring into the tangent plane, keeping its length
-      const vec<S, D> turned = tangential_part<S, D>(xi, c.normal);
-      const S turned_length = turned.norm();
-      xi = turned_length > S(0) ? vec<S, D>(turned * (length / turned_length))
-                                : vec<S, D>::Zero();
-    }
     const S stored = energy(history);
+    xi = turned_into_plane<S, D>(xi, c.normal);
     const vec<S, D> vt = tangential_part<S, D>(c.contact_velocity, c.normal);
     xi += vt * c.dt;
     tangential_response<S, D> r;
@@ -199,13 +204,7 @@ struct mindlin_coulomb_friction {
                                    const tangential_contact<S, D>& c) const noexcept {
     vec<S, D>& f_elastic = history.force;
     const S stored = energy(history);
-    const S size = f_elastic.norm();
-    if (size > S(0)) {  // turned into the tangent plane, its size kept
-      const vec<S, D> turned = tangential_part<S, D>(f_elastic, c.normal);
-      const S turned_size = turned.norm();
-      f_elastic = turned_size > S(0) ? vec<S, D>(turned * (size / turned_size))
-                                     : vec<S, D>::Zero();
-    }
+    f_elastic = turned_into_plane<S, D>(f_elastic, c.normal);
     if (c.contact_radius < history.contact_radius)  // unloading: scaled with the radius
       f_elastic *= c.contact_radius / history.contact_radius;
     history.contact_radius = c.contact_radius;
