@@ -21,6 +21,7 @@ add_executable(granum_tests
   test_threads.cpp
   test_run.cpp
   test_checkpoint.cpp
+  test_friction.cpp
 )
 target_link_libraries(granum_tests PRIVATE granum::granum doctest::doctest granum_warnings)
 # GRANUM_TESTS_SKIP: doctest wildcards (comma-separated) of cases the granum_tests run skips. The

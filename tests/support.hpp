@@ -43,4 +43,23 @@ vec<double, D> cube(double side) {
   return vec<double, D>::Constant(side);
 }
 
+/// The dense packing of the energy-balance tests: lattice_packing(n, r0, 0.02, 0.05, 0.05, 0.02,
+/// 9) in a box 3 % smaller than its lattice, with a dashpot at a fifth of critical damping for
+/// the lightest pair of a spring k, in 2D and 3D alike.
+template <int D>
+struct balance_packing {
+  int n;
+  double side, gamma_n, collision_time;
+  balance_packing(int n_per_side, double k, double r0)
+      : n(n_per_side), side(n_per_side * 2 * r0 * 0.97) {
+    const double m = 20.0 * ball_volume<D>(0.95 * r0);
+    const double mstar = contact::reduced_mass(m, m);
+    gamma_n = 0.4 * std::sqrt(k * mstar);
+    collision_time = contact::collision_time(k, gamma_n, mstar);
+  }
+  particles<double, D> particles_of(double r0) const {
+    return lattice_packing<double, D>(n, r0, 0.02, 0.05, 0.05, 0.02, 9);
+  }
+};
+
 }  // namespace granum::testing

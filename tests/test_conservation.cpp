@@ -63,14 +63,9 @@ namespace {
 // Largest balance error over one pure-shear cycle, relative to the largest energy term.
 template <int D>
 double balance_error(double steps_per_contact) {
-  const int n = D == 2 ? 16 : 7;
-  auto p = testing::lattice_packing<double, D>(n, r0, 0.02, 0.05, 0.05, 0.02, 9);
-  const double side = n * 2 * r0 * 0.97;
-  const double m = 20.0 * ball_volume<D>(0.95 * r0);
-  const double mstar = contact::reduced_mass(m, m);
-  // damping at a fifth of critical for the lightest pair, in 2D and 3D alike
-  const double gamma_n = 0.4 * std::sqrt(k * mstar);
-  const double tc = contact::collision_time(k, gamma_n, mstar);
+  const testing::balance_packing<D> scene(D == 2 ? 16 : 7, k, r0);
+  auto p = scene.particles_of(r0);
+  const double side = scene.side, gamma_n = scene.gamma_n, tc = scene.collision_time;
   const double dt = tc / steps_per_contact;
   using protocol = boundary::pure_shear<D, boundary::one_sided_cosine>;
   boundary::periodic_box<D, protocol> box(

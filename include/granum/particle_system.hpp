@@ -142,7 +142,45 @@ struct contact_view {
   double elastic_force;  ///< its conservative part
   double energy;         ///< φ(δ) (0 for laws without an energy)
   double stiffness;      ///< φ''(δ) (0 for laws without one)
+  /// The total force on i from j: f n (a frictional contact adds its tangential force).
+  vec<double, D> force_vector() const noexcept { return force * normal; }
 };
+
+namespace detail {
+/// Fills the contact view of the touching pair (i, j) of geometry g and overlap rate δ̇ with the
+/// law's force, its conservative part, φ(δ) and φ''(δ) where the law has them.
+template <int D, class Law, class View>
+void describe_contact(View& c, const Law& law, std::uint32_t i, std::uint32_t j,
+                      const contact_geometry<double, D>& g, double overlap_rate,
+                      typename Law::scalar_type radius_i, typename Law::scalar_type radius_j) {
+  using S = typename Law::scalar_type;
+  c.i = i;
+  c.j = j;
+  for (int a = 0; a < D; ++a) {
+    c.branch[a] = g.branch[a];
+    c.normal[a] = g.normal[a];
+  }
+  c.distance = g.distance;
+  c.overlap = g.overlap;
+  c.overlap_rate = overlap_rate;
+  const contact::normal_contact<S> nc{S(c.overlap), S(overlap_rate), radius_i, radius_j};
+  c.force = double(law.normal_force(nc));
+  c.elastic_force = double(law.elastic_force(nc));
+  c.energy = 0;
+  c.stiffness = 0;
+  if constexpr (ConservativeContactLaw<Law>) c.energy = double(law.energy(nc));
+  if constexpr (HessianContactLaw<Law>) c.stiffness = double(law.stiffness(nc));
+}
+
+/// Σ ½ m v'² with sys.peculiar_velocity(p, i).
+template <class System, class Particles>
+double peculiar_kinetic_energy(const System& sys, const Particles& p) noexcept {
+  double sum = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    sum += 0.5 * double(p.masses()[i]) * sys.peculiar_velocity(p, i).squaredNorm();
+  return sum;
+}
+}  // namespace detail
 
 /// The state of a search that keeps none between updates (it rebuilds from the positions).
 struct stateless_search {};
@@ -537,10 +575,7 @@ class particle_system {
     if constexpr (remaps_positions) {
       return stored_kinetic_energy(p);
     } else {
-      double sum = 0;
-      for (std::size_t i = 0; i < p.size(); ++i)
-        sum += 0.5 * double(p.masses()[i]) * peculiar_velocity(p, i).squaredNorm();
-      return sum;
+      return detail::peculiar_kinetic_energy(*this, p);
     }
   }
 
@@ -567,26 +602,10 @@ class particle_system {
                                               double(radius[i]), double(radius[j]));
       if (!g.touching) continue;
       contact_view<D> c;
-      c.i = i;
-      c.j = j;
-      for (int a = 0; a < D; ++a) {
-        c.branch[a] = g.branch[a];
-        c.normal[a] = g.normal[a];
-      }
-      c.distance = g.distance;
-      c.overlap = g.overlap;
-      const vec<double, D> vij = (v[i] - v[j]).template cast<double>();
-      double vn = c.normal.dot(vij);
+      double vn = 0;
+      for (int a = 0; a < D; ++a) vn += g.normal[a] * double(v[i][a] - v[j][a]);
       if (full) vn += affine_normal_velocity<remaps_positions>(g, rate, length_rate);
-      c.overlap_rate = -vn;
-      const contact::normal_contact<scalar_type> nc{
-          scalar_type(c.overlap), scalar_type(c.overlap_rate), radius[i], radius[j]};
-      c.force = double(law_.normal_force(nc));
-      c.elastic_force = double(law_.elastic_force(nc));
-      c.energy = 0;
-      c.stiffness = 0;
-      if constexpr (ConservativeContactLaw<Law>) c.energy = double(law_.energy(nc));
-      if constexpr (HessianContactLaw<Law>) c.stiffness = double(law_.stiffness(nc));
+      detail::describe_contact(c, law_, i, j, g, -vn, radius[i], radius[j]);
       fn(c);
     }
   }

@@ -117,7 +117,8 @@ class particles {
     permute_field(id_, order);
   }
 
- private:
+ protected:
+  /// field[k] ← field[order[k]] (for the fields of derived particle types too).
   template <class T>
   static void permute_field(std::vector<T>& field, const std::vector<std::uint32_t>& order) {
     std::vector<T> sorted(field.size());
@@ -125,6 +126,7 @@ class particles {
     field.swap(sorted);
   }
 
+ private:
   std::vector<position_type> x_;
   std::vector<vector_type> v_;
   std::vector<vector_type> f_;

@@ -95,7 +95,7 @@ run_result integrate_steps(const St& stepper, System& sys, Particles& p, double 
   static_assert(detail::check_dynamics<St, System, Particles>() &&
                 (detail::check_observer<System, std::remove_cvref_t<Observers>>() && ...));
   run_result result;
-  result.warnings = check_time_step(sys.law(), p, dt);
+  result.warnings = check_system_time_step(sys, p, dt);
   sys.prepare(p);
   const double t0 = sys.boundary().time();
   result.time = t0;

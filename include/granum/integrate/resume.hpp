@@ -42,7 +42,7 @@ requires Stepper<St, System> &&(Observer<std::remove_cvref_t<Observers>, System>
                                        clock.time(), " s"));
   }
   run_result result;
-  result.warnings = check_time_step(sys.law(), p, clock.dt);
+  result.warnings = check_system_time_step(sys, p, clock.dt);
   result.time = clock.time();
   for (std::size_t done = 0; done < steps; ++done) {
     const std::uint64_t n = clock.step;

@@ -143,4 +143,15 @@ std::vector<std::string> check_time_step(const Law& law, const Particles& p, dou
   return warnings;
 }
 
+/// The drivers' check of a system: its own where it has one (frictional_system adds the
+/// tangential spring's limit), else check_time_step of its contact law.
+template <class System, class Particles>
+std::vector<std::string> check_system_time_step(const System& sys, const Particles& p, double dt) {
+  if constexpr (requires { sys.check_time_step(p, dt); }) {
+    return sys.check_time_step(p, dt);
+  } else {
+    return check_time_step(sys.law(), p, dt);
+  }
+}
+
 }  // namespace granum

@@ -69,21 +69,38 @@ struct velocity_verlet {
       for (double k : kinetic) sum += k;
       return 0.5 * sum;
     } else {
+      // a system without collective calls; particles that turn (rotating_particles) are kicked
+      // in ω by the torques as in v by the forces, ω ← ω + Δt/2 τ/I
+      constexpr bool rotates = requires { p.angular_velocities(); };
       auto& x = p.positions();
       auto& v = p.velocities();
-      for (std::size_t i = 0; i < n; ++i) {
-        v[i] += (half * p.inverse_masses()[i]) * p.forces()[i];
-        x[i] += dt * v[i].template cast<double>();
-      }
+      auto kick = [&] {
+        for (std::size_t i = 0; i < n; ++i) v[i] += (half * p.inverse_masses()[i]) * p.forces()[i];
+        if constexpr (rotates) {
+          auto& omega = p.angular_velocities();
+          for (std::size_t i = 0; i < n; ++i)
+            omega[i] += (half * p.inverse_inertias()[i]) * p.torques()[i];
+        }
+      };
+      kick();
+      for (std::size_t i = 0; i < n; ++i) x[i] += dt * v[i].template cast<double>();
       sys.advance_to(t + dt, p);
-      sys.compute_forces(p);
-      double kinetic = 0;
-      for (std::size_t i = 0; i < n; ++i) {
-        v[i] += (half * p.inverse_masses()[i]) * p.forces()[i];
-        kinetic += double(p.masses()[i]) * double(v[i].squaredNorm());
+      // a system whose forces carry a history advances it by the step
+      if constexpr (requires { sys.compute_forces(p, dt); }) {
+        sys.compute_forces(p, dt);
+      } else {
+        sys.compute_forces(p);
       }
+      kick();
+      double kinetic = 0;
+      for (std::size_t i = 0; i < n; ++i)
+        kinetic += double(p.masses()[i]) * double(v[i].squaredNorm());
       sys.close_step(dt);
-      return 0.5 * kinetic;
+      if constexpr (rotates) {
+        return 0.5 * kinetic + p.rotational_energy();
+      } else {
+        return 0.5 * kinetic;
+      }
     }
   }
 };

@@ -58,6 +58,10 @@ minimize_result minimize(System& sys, typename System::particles_type& p, const 
       M::needs != requirement::energy || EnergySystem<System>,
       "granum::minimize: this minimiser needs an energy, but the system's contact law "
       "has no energy(c) = φ(δ) (it does not model ConservativeContactLaw); use fire or fire2");
+  static_assert(!requires { requires System::frictional; },
+                "granum::minimize: the system is frictional: its tangential forces depend on a "
+                "history, not on an energy of the positions, so no minimiser applies (run its "
+                "dynamics with background friction to relax it)");
   static_assert(Minimizer<M, System>, "granum::minimize: the solver does not model Minimizer");
   sys.prepare(p);
   minimize_result r;

@@ -14,13 +14,13 @@
 namespace granum::observe {
 
 /// σ = (1/V) [Σ_c f_c ⊗ l_c + Σ_i m_i v'_i ⊗ v'_i] (Love–Weber; kinetic part optional).
-/// f_c is the total contact force on i from j, l_c = x_i − x_j by minimum image.
+/// f_c is the total contact force on i from j (normal and tangential), l_c = x_i − x_j by minimum image.
 template <class System, class Particles>
 mat<double, System::dimension> stress(const System& sys, const Particles& p, bool kinetic = true) {
   constexpr int D = System::dimension;
   mat<double, D> sigma = mat<double, D>::Zero();
   sys.for_each_contact(
-      p, [&](const auto& c) { sigma += (c.force * c.normal) * c.branch.transpose(); });
+      p, [&](const auto& c) { sigma += c.force_vector() * c.branch.transpose(); });
   if (kinetic) {
     for (std::size_t i = 0; i < p.size(); ++i) {
       const vec<double, D> v = sys.peculiar_velocity(p, i);
@@ -66,7 +66,8 @@ struct fabric_measure {
   double anisotropy = 0;                           ///< (F_yy − F_xx)/tr F
   std::size_t contacts = 0;                        ///< N_c
   double coordination = 0;                         ///< 2 N_c/N
-  std::size_t rattlers = 0;  ///< particles with fewer than D+1 contacts, iteratively
+  /// particles with fewer than D + 1 contacts (2 in a frictional system), iteratively
+  std::size_t rattlers = 0;
   double coordination_without_rattlers = 0;  ///< 2 N_c'/(N − N_r) over the remaining contacts
 };
 
@@ -87,7 +88,14 @@ fabric_measure<System::dimension> fabric(const System& sys, const Particles& p) 
   const double trace = out.tensor.trace();
   out.anisotropy = trace > 0 ? (out.tensor(1, 1) - out.tensor(0, 0)) / trace : 0.0;
 
-  // rattlers: remove particles with fewer than D + 1 contacts until none is left
+  // rattlers: remove particles with fewer than D + 1 contacts (frictional: 2) until none is left
+  constexpr int least = [] {
+    if constexpr (requires { requires System::frictional; }) {
+      return 2;
+    } else {
+      return D + 1;
+    }
+  }();
   std::vector<int> z(n, 0);
   for (auto [i, j] : pairs) ++z[i], ++z[j];
   std::vector<bool> rattler(n, false);
@@ -95,7 +103,7 @@ fabric_measure<System::dimension> fabric(const System& sys, const Particles& p) 
   while (changed) {
     changed = false;
     for (std::size_t i = 0; i < n; ++i) {
-      if (!rattler[i] && z[i] < D + 1) {
+      if (!rattler[i] && z[i] < least) {
         rattler[i] = true;
         changed = true;
       }
@@ -138,7 +146,8 @@ struct energy_measure {
   double ratio = 0;      ///< E_kin/E_pot (0 when E_pot = 0)
   double dissipated_dashpot = 0;
   double dissipated_background = 0;
-  double work = 0;     ///< work done by the box on the particles
+  double dissipated_friction = 0;  ///< by tangential laws (frictional systems)
+  double work = 0;     ///< work done on the particles (box; walls and body forces)
   double balance = 0;  ///< E_kin + E_pot + dissipated − work (constant in an exact run)
 };
 
@@ -151,9 +160,11 @@ energy_measure energies(const System& sys, const Particles& p) {
   const auto& ledger = sys.ledger();
   e.dissipated_dashpot = ledger.dissipated_dashpot;
   e.dissipated_background = ledger.dissipated_background;
+  if constexpr (requires { ledger.dissipated_friction; })
+    e.dissipated_friction = ledger.dissipated_friction;
   e.work = ledger.work;
   e.balance = sys.stored_kinetic_energy(p) + e.potential + e.dissipated_dashpot +
-              e.dissipated_background - e.work;
+              e.dissipated_background + e.dissipated_friction - e.work;
   return e;
 }
 

@@ -96,7 +96,7 @@ run_result run_cycles(const dynamics<St>& protocol, System& sys, Particles& p, s
   detail::check_resume(state, total);
   const double dt = protocol.dt;
   run_result result = state.result();
-  result.warnings = check_time_step(sys.law(), p, dt);
+  result.warnings = check_system_time_step(sys, p, dt);
   if (state.phase == run_phase::not_started) {
     sys.prepare(p);
     state.start_time = sys.boundary().time();

@@ -173,7 +173,8 @@ struct energy_balance {
     const auto e = observe::energies(s, q);
     if (info.step == 0) initial = e.balance;
     scale = std::max({scale, e.kinetic + e.potential,
-                      e.dissipated_dashpot + e.dissipated_background, std::abs(e.work)});
+                      e.dissipated_dashpot + e.dissipated_background + e.dissipated_friction,
+                      std::abs(e.work)});
     error = std::max(error, std::abs(e.balance - initial));
   }
 };
