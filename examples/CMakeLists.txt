@@ -43,3 +43,5 @@ endif()
 
 add_executable(first_simulation first_simulation.cpp)
 target_link_libraries(first_simulation PRIVATE granum::granum granum_warnings)
+add_executable(settling_column settling_column.cpp)
+target_link_libraries(settling_column PRIVATE granum::granum granum_warnings)

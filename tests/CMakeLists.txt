@@ -80,3 +80,9 @@ if(GRANUM_BUILD_EXAMPLES AND TARGET convert_packing AND GRANUM_LAMMPS)
 elseif(NOT GRANUM_LAMMPS)
   message(STATUS "granum: LAMMPS (lmp) not found: the LAMMPS round-trip test is not run")
 endif()
+
+# The frictional column settles and the wall carries its weight (the program checks it).
+if(GRANUM_BUILD_EXAMPLES AND TARGET settling_column)
+  add_test(NAME settling_column_program
+    COMMAND $<TARGET_FILE:settling_column> 500 ${CMAKE_CURRENT_BINARY_DIR}/settling-column)
+endif()

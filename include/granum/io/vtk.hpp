@@ -1,6 +1,7 @@
 #pragma once
 // VTK output for ParaView: one unstructured-grid file (.vtu, ASCII) per snapshot with the
-// particles as vertices (radius, velocity, force, id as point data), and a .pvd collection that
+// particles as vertices (radius, velocity, force, id as point data; the angular velocity of
+// particles that turn), and a .pvd collection that
 // lists the snapshots with their times.
 
 #include <fstream>
@@ -41,6 +42,20 @@ void write_vtu(const std::string& path, const Particles& p, const Box& box) {
   out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"force\" NumberOfComponents=\"3\" "
          "format=\"ascii\">\n";
   vector3([&](std::size_t i) { return p.forces()[i]; });
+  if constexpr (requires { p.angular_velocities(); }) {
+    // particles that turn: ω as a 3-vector (about z in 2D)
+    out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"angular_velocity\" "
+           "NumberOfComponents=\"3\" format=\"ascii\">\n";
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto& w = p.angular_velocities()[i];
+      if constexpr (D == 2) {
+        out << "0 0 " << detail::exact(double(w)) << '\n';
+      } else {
+        out << detail::exact(double(w[0])) << ' ' << detail::exact(double(w[1])) << ' '
+            << detail::exact(double(w[2])) << '\n';
+      }
+    }
+  }
   out << "</DataArray>\n</PointData>\n<Points>\n<DataArray type=\"Float64\" "
          "NumberOfComponents=\"3\" format=\"ascii\">\n";
   vector3([&](std::size_t i) { return box.wrap(p.positions()[i]); });
