@@ -50,9 +50,12 @@ struct config {
   std::size_t samples_per_cycle = 80, strain_steps_per_cycle = 80, vtk_every = 0,
               contacts_every = 0, checkpoint_every = 0;
   std::string restart, preconditioner = "block_jacobi", warm_start = "off";
+  // friction (--friction): μ < 0 is a frictionless run; k_t = ratio k_n, γ_t = ratio γ_n
+  double friction = -1, tangential_stiffness_ratio = 2.0 / 7.0, tangential_damping_ratio = 1.0;
   io::parameter_list flags;  // every flag's value but --restart's, for the checkpoint
   bool moduli = false, quiet = false, untracked = false, no_plots = false;
   bool statics() const { return solver != "verlet"; }
+  bool frictional() const { return friction >= 0; }
 };
 
 config parse(int argc, char** argv) {
@@ -123,6 +126,14 @@ config parse(int argc, char** argv) {
              "strain steps per cycle of a static solver; costs go to solver_steps.csv", 1, many);
   cl.number("--tolerance", c.tolerance,
             "static solvers: max particle force <= tolerance x mean contact force");
+  cl.number("--friction", c.friction,
+            "Coulomb friction coefficient mu: a frictional run (tangential spring-dashpot with "
+            "history, particles that turn; dynamics, one thread, double)",
+            "none: frictionless");
+  cl.number("--tangential-stiffness-ratio", c.tangential_stiffness_ratio,
+            "--friction: k_t / k_n");
+  cl.number("--tangential-damping-ratio", c.tangential_damping_ratio,
+            "--friction: gamma_t / gamma_n");
   cl.flag("--moduli", c.moduli, "write moduli.json: the athermal moduli B and G of the packing");
   cl.flag("--no-energy-tracking", c.untracked,
           "do not integrate the energy balance (dissipation, box work); summary.json says so");
@@ -142,6 +153,7 @@ config parse(int argc, char** argv) {
   c.flags = cl.values({"--restart"});
 
   if (!cl.given("--phi")) o.packing_fraction = c.dimension == 2 ? 0.85 : 0.68;
+  if (c.frictional() && !cl.given("--threads")) o.threads = 1;
   o.sizes = prepare::size_distribution_named(c.sizes);
   o.relaxation = c.relaxation == "fire" ? prepare::relaxation_method::fire
                                         : prepare::relaxation_method::dynamics;
@@ -166,6 +178,16 @@ config parse(int argc, char** argv) {
       {!(c.tolerance > 0), "--tolerance must be positive"},
       {c.statics() && c.precision == "float",
        "the static solvers run in double: drop --precision float"},
+      {cl.given("--friction") && c.friction < 0, "--friction must be non-negative"},
+      {c.frictional() && c.statics(),
+       "--friction runs the dynamics: the static solvers take no tangential history"},
+      {c.frictional() && c.precision == "float", "--friction runs in double: drop --precision float"},
+      {c.frictional() && (!c.restart.empty() || c.checkpoint_every > 0),
+       "--friction runs are not checkpointed: drop --restart and --checkpoint-every"},
+      {c.frictional() && cl.given("--threads") && o.threads > 1, "--friction runs on one thread"},
+      {c.frictional() && c.moduli, "--moduli is of the frictionless packing: drop --friction"},
+      {!(c.tangential_stiffness_ratio > 0), "--tangential-stiffness-ratio must be positive"},
+      {c.tangential_damping_ratio < 0, "--tangential-damping-ratio must be non-negative"},
       {c.statics() && (spc || inertial),
        "--solver " + c.solver +
            " takes --strain-steps-per-cycle, not --steps-per-cycle or --inertial-number"}};
@@ -292,7 +314,7 @@ cost_estimate time_statics(System& trial, Particles q, const quasi_static<Solver
   return e;
 }
 
-template <Scalar S, int D>
+template <Scalar S, int D, bool Frictional = false>
 int run(const config& c) {
   const auto wall_start = std::chrono::steady_clock::now();
   const auto& o = c.packing;
@@ -307,8 +329,17 @@ int run(const config& c) {
         c.restart, c.flags,
         {"--threads", "--quiet", "--no-plots", "--checkpoint-every", "--cycles"}, "flag");
 
-  // 1. the packing (a restart: the particles come with the system's state below)
-  particles<S, D> p;
+  // 1. the packing (a restart: the particles come with the system's state below); a frictional
+  // run's particles turn
+  using particles_type = std::conditional_t<Frictional, rotating_particles<S, D>, particles<S, D>>;
+  const auto adopt = [](particles<S, D>&& q) {
+    if constexpr (Frictional) {
+      return rotating_particles<S, D>::from(q);
+    } else {
+      return std::move(q);
+    }
+  };
+  particles_type p;
   vec<double, D> lengths;
   double dt = c.dt, p0 = 0, mean_diameter = 0;
   std::size_t steps_per_cycle = c.statics() ? c.strain_steps_per_cycle : c.steps_per_cycle;
@@ -320,7 +351,7 @@ int run(const config& c) {
     for (int a = 0; a < D; ++a) lengths[a] = d[3 + a];
   } else if (!c.input.empty()) {
     auto file = io::read_any_packing<S, D>(c.input, o.density);
-    p = std::move(file.particles);
+    p = adopt(std::move(file.particles));
     lengths = file.box_lengths;
     summary["packing"]["source"] = c.input;
   } else {
@@ -328,7 +359,7 @@ int run(const config& c) {
       std::cerr << "preparing " << o.particles << " particles at φ = " << o.packing_fraction
                 << " ...\n";
     auto packed = prepare::random_packing<S, D>(o, law);
-    p = std::move(packed.particles);
+    p = adopt(std::move(packed.particles));
     lengths = packed.box_lengths;
     summary["packing"] = io::preparation_description(packed);
     for (auto& w : packed.warnings) warnings.push_back("preparation: " + w);
@@ -354,15 +385,25 @@ int run(const config& c) {
   using shear = boundary::pure_shear<D, boundary::any_stretch>;
   using box_type = boundary::periodic_box<D, shear>;
   const auto make_system = [&](const box_type& box) {
-    return granum::particle_system(
-        law, box, neighbor::verlet_list<D>({.skin_fraction = c.skin}),
-        damping::background_friction<S>(S(o.background_damping)),
-        system_options{.track_energy = !c.untracked, .threads = o.threads});
+    const neighbor::verlet_list<D> list({.skin_fraction = c.skin});
+    const damping::background_friction<S> background(S(o.background_damping));
+    if constexpr (Frictional) {
+      const contact::linear_coulomb_friction<S> tangential(
+          S(c.tangential_stiffness_ratio * k), S(c.tangential_damping_ratio * gamma_n),
+          S(c.friction));
+      return granum::frictional_system(law, tangential, box, list, background);
+    } else {
+      return granum::particle_system(
+          law, box, list, background,
+          system_options{.track_energy = !c.untracked, .threads = o.threads});
+    }
   };
   auto sys = make_system(
       box_type(shear(lengths, boundary::make_stretch(profile, c.amplitude, cycle_time))));
   run_state state;
-  if (saved) io::restore_system(*saved, sys, p), state = load_run_state(*saved);
+  if constexpr (!Frictional) {
+    if (saved) io::restore_system(*saved, sys, p), state = load_run_state(*saved);
+  }
   const auto quasi_static_protocol = [&] {
     return quasi_static<minimize::any_minimizer>{
         steps_per_cycle,
@@ -375,21 +416,27 @@ int run(const config& c) {
     auto trial = make_system(sys.boundary());
     const std::size_t total = granum::detail::total_steps(steps_per_cycle, c.cycles),
                       left = total - std::min(total, saved ? state.step : 0);
-    const cost_estimate e = c.statics()
-                                ? time_statics(trial, p, quasi_static_protocol(), left + !saved)
-                                : time_dynamics(trial, p, dt, left);
+    cost_estimate e;
+    if constexpr (Frictional) {
+      e = time_dynamics(trial, p, dt, left);
+    } else {
+      e = c.statics() ? time_statics(trial, p, quasi_static_protocol(), left + !saved)
+                      : time_dynamics(trial, p, dt, left);
+    }
     summary["cost_estimate"] = e.description(c.statics(), p.size());
     if (!c.quiet) std::cerr << e.text(c.statics(), p.size()) << '\n';
   }
   // the input and the protocol are valid: only now is anything written
   output_directory out = saved ? output_directory(c.output, load_output_lengths(*saved, c.output))
                                : output_directory(c.output);
+  if constexpr (!Frictional) {
   if (c.moduli && !saved) {  // moduli.json: B and G (SPEC §3) at the packing's energy minimum
     const auto m = minimize::relaxed_moduli(contact::linear_spring_dashpot<double>{k, 0.0}, lengths,
                                             p, convergence::relative(c.tolerance));
     io::moduli_json(m).save(c.output + "/moduli.json");
     if (!c.quiet)
       std::cerr << "moduli: B = " << m.bulk_modulus_B << ", G = " << m.shear_modulus_G << '\n';
+  }
   }
   if (!saved) io::write_packing(c.output + "/packing_initial.csv", p, sys.boundary());
 
@@ -417,7 +464,7 @@ int run(const config& c) {
   if (!c.statics()) {
     result = run_cycles(dynamics<>{dt, steps_per_cycle, c.samples_per_cycle}, sys, p, c.cycles,
                         state, trace, cycles, balance, vtk, contacts, progress, writer);
-  } else {
+  } else if constexpr (!Frictional) {
     solver_costs costs(out);
     const auto aqs = quasi_static_protocol();
     result = run_cycles(aqs, sys, p, c.cycles, state, costs, trace, cycles, vtk, contacts, progress,
@@ -464,6 +511,7 @@ int run(const config& c) {
                  {"dashpot_velocity", "full"},
                  {"background_friction_frame", "affine"},
                  {"relaxation", c.relaxation},
+                 {"friction", c.frictional() ? io::json(c.friction) : io::json("none")},
                  {"relaxation_threshold", o.relaxation_threshold},
                  {"input", c.input}});
   summary["build"] = io::build_description();
@@ -481,6 +529,12 @@ int run(const config& c) {
                     {"energy_tracked", !c.untracked},
                     {"energy_balance_error", tracked(balance.relative_error())},
                     {"energy_balance_error_joule", tracked(balance.error)}});
+  }
+  if constexpr (Frictional) {
+    summary["parameters"].update({{"tangential_stiffness", c.tangential_stiffness_ratio * k},
+                   {"tangential_damping", c.tangential_damping_ratio * gamma_n},
+                   {"tangential_law", "Cundall-Strack linear spring-dashpot, Coulomb bound"}});
+    summary["dissipated_friction"] = sys.ledger().dissipated_friction;
   }
   summary["neighbor_list_builds"] = sys.search().rebuild_count();
   summary["warnings"] = warnings;
@@ -511,6 +565,7 @@ int main(int argc, char** argv) {
   return examples::run_program("cyclic_pure_shear", [&] {
     const config c = parse(argc, argv);
     const bool single = c.precision == "float";
+    if (c.frictional()) return c.dimension == 2 ? run<double, 2, true>(c) : run<double, 3, true>(c);
     if (c.dimension == 2) return single ? run<float, 2>(c) : run<double, 2>(c);
     return single ? run<float, 3>(c) : run<double, 3>(c);
   });

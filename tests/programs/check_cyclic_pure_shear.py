@@ -203,6 +203,22 @@ def main():
         check(f.readline().strip() == HEADER_3D, "3D trace.csv header")
     check(os.path.isfile(os.path.join(out3, "snapshots.pvd")), "VTK collection written")
 
+    # frictional runs, 2D and 3D: the tangential law's dissipation is booked and the balance closes
+    for dim in ("2", "3"):
+        fr = os.path.join(scratch, "friction" + dim)
+        r = run(program, "--dimension", dim, "--particles", "150", "--cycles", "1",
+                "--samples-per-cycle", "20", "--friction", "0.5", "--output", fr, "--quiet",
+                "--no-plots")
+        check(r.returncode == 0, f"{dim}D frictional run exits 0 ({r.stderr.strip()[-200:]})")
+        summary = json.load(open(os.path.join(fr, "summary.json")))
+        params = summary["parameters"]
+        check(params["friction"] == 0.5 and params["threads"] == 1 and
+              math.isclose(params["tangential_stiffness"], 2 / 7 * params["normal_stiffness"]),
+              f"{dim}D frictional run: mu, one thread and k_t = 2/7 k_n in summary.json")
+        check(summary["dissipated_friction"] > 0 and summary["energy_balance_error"] < 1e-2,
+              f"{dim}D frictional run: friction dissipates and the balance closes "
+              f"({summary['dissipated_friction']:.3g} J, {summary['energy_balance_error']:.3g})")
+
     # restart from a packing file
     again = os.path.join(scratch, "again")
     r = run(program, "--input", os.path.join(out, "packing_final.csv"), "--cycles", "1",
@@ -243,6 +259,8 @@ def main():
                          (["--dt", "1e-3"], "stability limit"),
                          (["--solver", "newton"], "--solver"),
                          (["--solver", "cg", "--precision", "float"], "double"),
+                         (["--friction", "-0.1"], "--friction"),
+                         (["--friction", "0.5", "--solver", "fire"], "--friction"),
                          # hostile values: malformed, non-finite, out of range, empty
                          (["--amplitude", "1e"], "--amplitude"), (["--phi", "abc"], "--phi"),
                          (["--cycles", "12abc"], "--cycles"), (["--dt", "nan"], "--dt"),

@@ -201,12 +201,21 @@ class checkpoint_writer {
   template <class System, class Particles>
   observer_action operator()(const System& sys, const Particles& p, const step_info& info) {
     const int sig = stop_signal_received();
-    if (!sig && (every_ == 0 || info.step == 0 || info.step % every_ != 0))
-      return observer_action::proceed;
-    save(sys, p);
-    if (!sig) return observer_action::proceed;
-    signal = sig;
-    return observer_action::stop;
+    if constexpr (!requires { sys.state(); }) {
+      // a system without a state to save (frictional_system): a stop signal only ends the run
+      if (!sig) return observer_action::proceed;
+      signal = sig;
+      last_step = state_->step;
+      resumable_ = false;
+      return observer_action::stop;
+    } else {
+      if (!sig && (every_ == 0 || info.step == 0 || info.step % every_ != 0))
+        return observer_action::proceed;
+      save(sys, p);
+      if (!sig) return observer_action::proceed;
+      signal = sig;
+      return observer_action::stop;
+    }
   }
 
   /// Writes the checkpoint of the system and particles as they are now.
@@ -225,6 +234,9 @@ class checkpoint_writer {
 
   /// "interrupted by signal 2 after step 1200; resume with --restart PATH" (when signal is set).
   std::string interruption() const {
+    if (!resumable_)
+      return detail::concat("interrupted by signal ", signal, " after step ", last_step,
+                            "; this system keeps no checkpoint, so the run cannot resume");
     return detail::concat("interrupted by signal ", signal, " after step ", last_step,
                           "; resume with --restart ", path_);
   }
@@ -240,6 +252,7 @@ class checkpoint_writer {
   const run_state* state_;
   output_directory* out_;
   std::function<void(io::checkpoint&)> extra_;
+  bool resumable_ = true;
 };
 
 }  // namespace granum
