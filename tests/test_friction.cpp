@@ -263,7 +263,8 @@ namespace {
 // A dense frictional packing sheared through one cycle: the largest balance error relative to
 // the largest energy term, and the energies booked.
 template <int D>
-double frictional_balance_error(double steps_per_contact, double friction_coefficient) {
+double frictional_balance_error(double steps_per_contact, double friction_coefficient,
+                                dashpot_velocity contacts = dashpot_velocity::full) {
   const double r0 = 5e-3, k = 1e4;
   const testing::balance_packing<D> scene(D == 2 ? 12 : 6, k, r0);
   auto p = rotating_particles<double, D>::from(scene.particles_of(r0));
@@ -276,7 +277,8 @@ double frictional_balance_error(double steps_per_contact, double friction_coeffi
                         contact::linear_coulomb_friction<double>(2.0 / 7.0 * k, 0.5 * gamma_n,
                                                                  friction_coefficient),
                         box, neighbor::verlet_list<D>{},
-                        damping::background_friction<double>(0.1 * gamma_n));
+                        damping::background_friction<double>(0.1 * gamma_n),
+                        boundary::no_body_force{}, {}, contacts);
   energy_balance balance;
   const std::size_t steps = std::size_t(std::llround(120 * tc / dt));
   auto result = integrate_steps(velocity_verlet{}, sys, p, dt, steps, every(10, std::ref(balance)));
@@ -301,6 +303,9 @@ TEST_CASE_TEMPLATE("energy balance of a sheared frictional packing closes, at fi
   const double fine = frictional_balance_error<D>(100, 0.5);
   CHECK(coarse < 5e-3);
   CHECK(fine < 0.6 * coarse);
+  // the contacts on the peculiar velocity (LAMMPS's fix deform remap x): the box then works on
+  // the elastic normal forces alone, and the balance closes as well
+  CHECK(frictional_balance_error<D>(50, 0.5, dashpot_velocity::peculiar) < 5e-3);
 }
 
 TEST_CASE("a time step above the tangential spring's limit is refused, naming it") {

@@ -35,8 +35,9 @@
 //   −½ (f_t,n + f_t,n+1)·v_t Δt − ΔE_t,
 // the trapezoid rule of velocity Verlet's work, so that a sticking contact without dashpot
 // dissipates nothing (the law's own dissipation, with the end-of-step force, books ½ k_t |v_t|² Δt²
-// more: a first-order error in the balance). The dashpots always see the full relative velocity
-// (dashpot_velocity::full).
+// more: a first-order error in the balance). Under the affine drive, dashpot_velocity::peculiar
+// drops u from w (what LAMMPS does with fix deform remap x): the dashpots and the tangential springs
+// then see the peculiar motion alone, and the box works on the elastic normal forces only.
 //
 // The loop is serial and scalar: friction's history makes each pair's step depend on its past,
 // which the vectorised frictionless kernel of particle_system does not carry. Minimisers, the
@@ -139,14 +140,16 @@ class frictional_system {
   };
 
   frictional_system(Law law, Tangential tangential, Boundary boundary, Search search = {},
-                    Damping damping = {}, Body body = {}, std::vector<wall_type> walls = {})
+                    Damping damping = {}, Body body = {}, std::vector<wall_type> walls = {},
+                    dashpot_velocity contact_velocity = dashpot_velocity::full)
       : law_(std::move(law)),
         tangential_(std::move(tangential)),
         box_(std::move(boundary)),
         search_(std::move(search)),
         damping_(std::move(damping)),
         body_(std::move(body)),
-        walls_(std::move(walls)) {
+        walls_(std::move(walls)),
+        full_velocity_(!remaps_positions || contact_velocity == dashpot_velocity::full) {
     constexpr bool fixed_box =
         std::same_as<typename Boundary::protocol_type, boundary::fixed_shape<dimension>>;
     if (!walls_.empty() && !fixed_box)
@@ -353,8 +356,8 @@ class frictional_system {
                                               double(radius[j]));
       if (!g.touching) continue;
       frictional_contact_view<D> c;
-      const vec<double, D> w =
-          (v[i] - v[j]).template cast<double>() + affine_velocity<double>(g, f);
+      vec<double, D> w = (v[i] - v[j]).template cast<double>();
+      if (full_velocity_) w += affine_velocity<double>(g, f);
       double vn = 0;
       for (int a = 0; a < D; ++a) vn += g.normal[a] * w[a];
       detail::describe_contact(c, law_, i, j, g, -vn, radius[i], radius[j]);
@@ -421,6 +424,7 @@ class frictional_system {
   struct response {
     vector_type force;      ///< F on the first body
     vector_type tangential; ///< its tangential part
+    double elastic;         ///< the normal law's conservative part φ'(δ)
     double dashpot_power;
     double friction;
   };
@@ -445,7 +449,7 @@ class frictional_system {
     const vector_type vt = contact::tangential_part<scalar_type, dimension>(tc.contact_velocity, normal);
     const double friction = -0.5 * double((previous + t.force).dot(vt)) * double(dt) -
                             (double(tangential_.energy(state.history)) - stored);
-    return {vector_type(fn * normal + t.force), t.force,
+    return {vector_type(fn * normal + t.force), t.force, double(elastic),
             double(fn - elastic) * double(overlap_rate), friction};
   }
 
@@ -492,7 +496,7 @@ class frictional_system {
       vector_type normal;
       for (int a = 0; a < D; ++a) normal[a] = g.normal[a];
       const vector_type u = affine_velocity<S>(g, f);
-      const vector_type w = v[i] - v[j] + u;
+      const vector_type w = full_velocity_ ? vector_type(v[i] - v[j] + u) : vector_type(v[i] - v[j]);
       const S half = S(0.5) * g.overlap;
       const S arm_i = radius[i] - half, arm_j = radius[j] - half;
       const auto r = respond(state, normal, w, omega[i], omega[j], arm_i, arm_j, g.overlap,
@@ -503,7 +507,8 @@ class frictional_system {
       add_torque(torque[i], normal, arm_i, r.tangential);
       add_torque(torque[j], normal, arm_j, r.tangential);
       flows.dashpot += r.dashpot_power;
-      flows.box -= double(r.force.dot(u));
+      // the box's work: on every force that sees u, else on the elastic normal force alone
+      flows.box -= full_velocity_ ? double(r.force.dot(u)) : r.elastic * double(normal.dot(u));
       flows.friction += r.friction;
     }
     for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
@@ -567,6 +572,7 @@ class frictional_system {
   Damping damping_;
   Body body_;
   std::vector<wall_type> walls_;
+  bool full_velocity_;
   neighbor::pair_history<contact_state> contacts_;
   std::vector<std::vector<contact_state>> wall_states_;
   std::vector<vec<double, dimension>> wall_forces_;
