@@ -30,6 +30,21 @@
 namespace {
 using namespace granum;
 
+/// The seed's law: Table 1 in 2D; in 3D the spring and dashpot that give the lightest pair of
+/// spheres (ρ = 20 kg/m³, r = 3.7 mm) the 2D law's contact time 6.53e-4 s and restitution 0.8, as
+/// cyclic_pure_shear does (Table 1 on spheres that light would be overdamped and unstable at the
+/// seed's Δt).
+template <class S, int D>
+auto seed_law() {
+  if constexpr (D == 2) {
+    return contact::linear_spring_dashpot<S>(S(1e4), S(0.2938));
+  } else {
+    const double m = 20.0 * ball_volume<3>(3.7e-3);
+    const auto c = contact::parameters_from_collision(6.53e-4, 0.8, contact::reduced_mass(m, m));
+    return contact::linear_spring_dashpot<S>(S(c.stiffness), S(c.damping));
+  }
+}
+
 /// A relaxed packing of the seed's distribution: 1000 disks (2D) or 400 spheres (3D), prepared
 /// once, tiled k^D times for larger N.
 template <class S, int D>
@@ -39,7 +54,7 @@ const prepare::packing<S, D>& base_packing() {
     o.particles = D == 2 ? 1000 : 400;
     o.packing_fraction = D == 2 ? 0.85 : 0.68;
     o.seed = 7;
-    return prepare::random_packing<S, D>(o, contact::linear_spring_dashpot<S>(S(1e4), S(0.2938)));
+    return prepare::random_packing<S, D>(o, seed_law<S, D>());
   }();
   return pk;
 }
@@ -91,11 +106,6 @@ auto seed_system(const prepare::packing<S, D>& pk, Law law, Damping damping, boo
       neighbor::verlet_list<D>{}, std::move(damping), o);
 }
 
-template <class S>
-auto seed_law() {
-  return contact::linear_spring_dashpot<S>(S(1e4), S(0.2938));
-}
-
 enum class law_kind { linear, undamped_linear, hertz };
 
 template <class S, int D, law_kind Kind, bool Friction>
@@ -104,9 +114,9 @@ void forces(benchmark::State& state) {
   auto p = pk.particles;
   auto law = [] {
     if constexpr (Kind == law_kind::linear) {
-      return seed_law<S>();
+      return seed_law<S, D>();
     } else if constexpr (Kind == law_kind::undamped_linear) {
-      return contact::undamped<contact::linear_spring_dashpot<S>>(seed_law<S>());
+      return contact::undamped<contact::linear_spring_dashpot<S>>(seed_law<S, D>());
     } else {
       return contact::hertz<S>(S(2e6), S(10));
     }
@@ -132,7 +142,7 @@ template <int D>
 void list_build(benchmark::State& state) {
   const auto& pk = packing_of<double, D>(state.range(0));
   auto p = pk.particles;
-  auto sys = seed_system(pk, seed_law<double>(), damping::no_background_friction{}, false, 1);
+  auto sys = seed_system(pk, seed_law<double, D>(), damping::no_background_friction{}, false, 1);
   neighbor::verlet_list<D> list;
   for (auto _ : state) {
     list.rebuild(p, sys.boundary());
@@ -159,10 +169,27 @@ template <class S, int D>
 void step(benchmark::State& state) {
   const auto& pk = packing_of<S, D>(state.range(0));
   auto p = pk.particles;
-  auto sys = seed_system(pk, seed_law<S>(), damping::background_friction<S>(S(0.0294)),
+  auto sys = seed_system(pk, seed_law<S, D>(), damping::background_friction<S>(S(0.0294)),
                          state.range(1) != 0, int(state.range(2)));
   time_steps(state, sys, p);
   state.counters["threads"] = sys.threads_for(p.size());
+  state.counters["builds"] = double(sys.search().rebuild_count());
+}
+
+/// The frictional step (frictional_system: Coulomb friction, rotation; serial) on the same packing
+/// and shear, μ = 0.5, k_t = 2/7 k_n, γ_t = γ_n: what friction costs against step<S, D>.
+template <class S, int D>
+void frictional_step(benchmark::State& state) {
+  const auto& pk = packing_of<S, D>(state.range(0));
+  auto p = rotating_particles<S, D>::from(pk.particles);
+  const auto law = seed_law<S, D>();
+  frictional_system sys(
+      law,
+      contact::linear_coulomb_friction<S>(S(2.0 / 7.0) * law.normal_stiffness, law.normal_damping,
+                                          S(0.5)),
+      boundary::periodic_box<D, shear<D>>(shear<D>(pk.box_lengths, {0.001, 0.05})),
+      neighbor::verlet_list<D>{}, damping::background_friction<S>(S(0.0294)));
+  time_steps(state, sys, p);
   state.counters["builds"] = double(sys.search().rebuild_count());
 }
 
@@ -178,7 +205,7 @@ void step_order(benchmark::State& state) {
   system_options o;
   neighbor::verlet_list_options list;
   list.sort_particles = state.range(1) != 0;
-  particle_system sys(seed_law<double>(),
+  particle_system sys(seed_law<double, 2>(),
                       boundary::periodic_box<2, shear<2>>(shear<2>(pk.box_lengths, {0.001, 0.05})),
                       neighbor::verlet_list<2>(list), damping::background_friction<double>(0.0294),
                       o);
@@ -250,7 +277,7 @@ void reference_step(benchmark::State& state) {
   auto p = pk.particles;
   const bool track = state.range(1) != 0;
   auto sys =
-      seed_system(pk, seed_law<double>(), damping::background_friction<double>(0.0294), false, 1);
+      seed_system(pk, seed_law<double, 2>(), damping::background_friction<double>(0.0294), false, 1);
   sys.prepare(p);  // builds (and sorts by) the list
   neighbor::verlet_list<D> list;
   list.rebuild(p, sys.boundary());
@@ -367,6 +394,8 @@ BENCHMARK(step<double, 3>)
     ->ArgsProduct({{10000}, {1}, {1, 2}})
     ->ArgNames({"N", "energy", "threads"})
     ->UseRealTime();
+BENCHMARK(frictional_step<double, 2>)->Arg(10000)->ArgName("N")->UseRealTime();
+BENCHMARK(frictional_step<double, 3>)->Arg(10000)->ArgName("N")->UseRealTime();
 BENCHMARK(step_order)
     ->ArgsProduct({{10000, 1000000}, {0, 1}})
     ->ArgNames({"N", "reorder"})

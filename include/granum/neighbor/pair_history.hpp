@@ -19,6 +19,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -36,51 +37,109 @@ class pair_history {
   std::size_t size() const noexcept { return values_.size(); }
 
   /// Follows a rebuilt table: `ids` are the particles' ids in the table's order. Returns how many
-  /// pairs kept their value.
+  /// pairs kept their value. Linear in the pairs: each old pair is looked up in the new row of
+  /// its particle (rows are short), through the particles' new indices by id.
   template <int D>
   std::size_t carry(const pair_table<D>& table, std::span<const std::int64_t> ids) {
-    std::vector<entry> next(table.size());
-    for (std::size_t k = 0; k < table.size(); ++k) {
-      const std::uint32_t i = table.first()[k], j = table.second()[k];
-      if (i >= ids.size() || j >= ids.size())
+    const std::size_t n = ids.size(), pairs = table.size();
+    const std::uint32_t* first = table.first();
+    const std::uint32_t* second = table.second();
+    for (std::size_t k = 0; k < pairs; ++k) {
+      if (first[k] >= n || second[k] >= n)
         throw invalid_input(detail::concat("pair_history: pair ", k, " names particle ",
-                                           std::max(i, j), " of ", ids.size()));
-      const std::int64_t a = ids[i], b = ids[j];
-      next[k] = {std::min(a, b), std::max(a, b), a > b, k};
+                                           std::max(first[k], second[k]), " of ", n));
     }
-    std::sort(next.begin(), next.end(), by_ids);
-    std::vector<H> values(table.size());
-    std::size_t kept = 0, old = 0;
-    for (const entry& e : next) {
-      while (old < sorted_.size() && by_ids(sorted_[old], e)) ++old;
-      if (old < sorted_.size() && !by_ids(e, sorted_[old])) {
-        const entry& was = sorted_[old];
-        const H& value = values_[was.slot];
-        values[e.slot] = was.reversed == e.reversed ? value : value.reversed();
-        ++kept;
+    const auto& rows = table.row_offsets();
+    refuse_repeated_pairs(table, ids);
+    const index_by_id where(ids);
+    std::vector<H> values(pairs);
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < old_first_.size(); ++k) {
+      const std::size_t a = where(old_first_[k]), b = where(old_second_[k]);
+      if (a == missing || b == missing) continue;
+      // the pair as (a, b) in row a, else as (b, a) in row b, seen from its first particle
+      const std::size_t slot = find(rows, second, a, b);
+      if (slot != missing) {
+        values[slot] = values_[k];
+      } else if (const std::size_t other = find(rows, second, b, a); other != missing) {
+        values[other] = values_[k].reversed();
+      } else {
+        continue;
       }
-    }
-    for (std::size_t k = 1; k < next.size(); ++k) {
-      if (!by_ids(next[k - 1], next[k]))
-        throw invalid_input(detail::concat("pair_history: the pair of ids ", next[k].low, " and ",
-                                           next[k].high, " is in the table twice"));
+      ++kept;
     }
     values_ = std::move(values);
-    sorted_ = std::move(next);
+    old_first_.resize(pairs);
+    old_second_.resize(pairs);
+    for (std::size_t k = 0; k < pairs; ++k) {
+      old_first_[k] = ids[first[k]];
+      old_second_[k] = ids[second[k]];
+    }
     return kept;
   }
 
  private:
-  struct entry {
-    std::int64_t low, high;  ///< the pair's ids, smaller first
-    bool reversed;           ///< the table stores it as (high, low)
-    std::size_t slot;        ///< its index in the table
+  static constexpr std::size_t missing = std::size_t(-1);
+
+  /// The new index of a particle id: an array for ids in [0, 4n), else a hash map.
+  class index_by_id {
+   public:
+    explicit index_by_id(std::span<const std::int64_t> ids) {
+      const std::int64_t bound = 4 * std::int64_t(ids.size()) + 16;
+      dense_ = std::all_of(ids.begin(), ids.end(),
+                           [&](std::int64_t id) { return id >= 0 && id < bound; });
+      if (dense_) {
+        array_.assign(std::size_t(bound), missing);
+        for (std::size_t i = 0; i < ids.size(); ++i) array_[std::size_t(ids[i])] = i;
+      } else {
+        map_.reserve(ids.size());
+        for (std::size_t i = 0; i < ids.size(); ++i) map_.emplace(ids[i], i);
+      }
+    }
+    std::size_t operator()(std::int64_t id) const {
+      if (dense_) return id >= 0 && std::size_t(id) < array_.size() ? array_[std::size_t(id)] : missing;
+      const auto it = map_.find(id);
+      return it == map_.end() ? missing : it->second;
+    }
+
+   private:
+    bool dense_ = false;
+    std::vector<std::size_t> array_;
+    std::unordered_map<std::int64_t, std::size_t> map_;
   };
-  static bool by_ids(const entry& x, const entry& y) noexcept {
-    return x.low != y.low ? x.low < y.low : x.high < y.high;
+
+  /// The slot of the pair (i, j) stored with i first, or missing.
+  static std::size_t find(const std::vector<std::uint32_t>& rows, const std::uint32_t* second,
+                          std::size_t i, std::size_t j) {
+    for (std::size_t s = rows[i]; s < rows[i + 1]; ++s)
+      if (second[s] == j) return s;
+    return missing;
   }
+
+  /// Refuses a table that holds a pair twice (as (i, j) twice, or as (i, j) and (j, i)).
+  template <int D>
+  static void refuse_repeated_pairs(const pair_table<D>& table,
+                                    std::span<const std::int64_t> ids) {
+    const auto& rows = table.row_offsets();
+    const std::uint32_t* second = table.second();
+    std::vector<std::size_t> seen_in_row(ids.size(), missing);
+    auto refuse = [&](std::size_t i, std::size_t j) {
+      throw invalid_input(detail::concat("pair_history: the pair of ids ",
+                                         std::min(ids[i], ids[j]), " and ",
+                                         std::max(ids[i], ids[j]), " is in the table twice"));
+    };
+    for (std::size_t i = 0; i + 1 < rows.size(); ++i) {
+      for (std::size_t s = rows[i]; s < rows[i + 1]; ++s) {
+        const std::size_t j = second[s];
+        if (seen_in_row[j] == i) refuse(i, j);
+        seen_in_row[j] = i;
+        if (j < i && find(rows, second, j, i) != missing) refuse(i, j);
+      }
+    }
+  }
+
   std::vector<H> values_;
-  std::vector<entry> sorted_;
+  std::vector<std::int64_t> old_first_, old_second_;  ///< ids of the pairs of values_
 };
 
 }  // namespace granum::neighbor
