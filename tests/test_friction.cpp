@@ -233,9 +233,8 @@ TEST_CASE_TEMPLATE("without friction the frictional system gives particle_system
   };
   const contact::linear_spring_dashpot<double> law(1e4, 0.3);
   granum::particle_system reference(law, box(), neighbor::verlet_list<D>{});
-  // μ = 0 and γ_t = 0: no tangential force and an empty spring (a sliding spring keeps the
-  // dashpot's share −γ_t v_t/k_t, see contact/tangential.hpp)
-  frictional_system sys(law, contact::linear_coulomb_friction<double>(3e3, 0.0, 0.0), box(),
+  // μ = 0: no tangential force and an empty spring
+  frictional_system sys(law, contact::linear_coulomb_friction<double>(3e3, 0.1, 0.0), box(),
                         neighbor::verlet_list<D>{});
   reference.prepare(plain);
   sys.prepare(spinning);
@@ -262,7 +261,8 @@ TEST_CASE_TEMPLATE("without friction the frictional system gives particle_system
 namespace {
 // A dense frictional packing sheared through one cycle: the largest balance error relative to
 // the largest energy term, and the energies booked.
-template <int D>
+// Hertzian: Hertz contacts with Mindlin's friction, as stiff as the linear law at δ = 0.01 r0.
+template <int D, bool Hertzian = false>
 double frictional_balance_error(double steps_per_contact, double friction_coefficient,
                                 dashpot_velocity contacts = dashpot_velocity::full) {
   const double r0 = 5e-3, k = 1e4;
@@ -273,10 +273,21 @@ double frictional_balance_error(double steps_per_contact, double friction_coeffi
   using protocol = boundary::pure_shear<D, boundary::one_sided_cosine>;
   boundary::periodic_box<D, protocol> box(
       protocol(testing::cube<D>(side), boundary::one_sided_cosine{0.02, 60 * tc}));
-  frictional_system sys(contact::linear_spring_dashpot<double>(k, gamma_n),
-                        contact::linear_coulomb_friction<double>(2.0 / 7.0 * k, 0.5 * gamma_n,
-                                                                 friction_coefficient),
-                        box, neighbor::verlet_list<D>{},
+  auto laws = [&] {
+    if constexpr (Hertzian) {
+      const double delta = 0.01 * r0, a = std::sqrt(0.5 * r0 * delta);  // R* = r0/2
+      return std::pair(contact::hertz<double>(k / (1.5 * std::sqrt(delta)),
+                                              gamma_n / std::sqrt(delta)),
+                       contact::mindlin_coulomb_friction<double>(2.0 / 7.0 * k / (8 * a),
+                                                                 0.5 * gamma_n,
+                                                                 friction_coefficient));
+    } else {
+      return std::pair(contact::linear_spring_dashpot<double>(k, gamma_n),
+                       contact::linear_coulomb_friction<double>(2.0 / 7.0 * k, 0.5 * gamma_n,
+                                                                friction_coefficient));
+    }
+  }();
+  frictional_system sys(laws.first, laws.second, box, neighbor::verlet_list<D>{},
                         damping::background_friction<double>(0.1 * gamma_n),
                         boundary::no_body_force{}, {}, contacts);
   energy_balance balance;
@@ -284,14 +295,20 @@ double frictional_balance_error(double steps_per_contact, double friction_coeffi
   auto result = integrate_steps(velocity_verlet{}, sys, p, dt, steps, every(10, std::ref(balance)));
   REQUIRE(result.ok());
   const auto e = observe::energies(sys, p);
-  MESSAGE("D = " << D << ", μ = " << friction_coefficient << ", dt = t_c/" << steps_per_contact
+  MESSAGE("D = " << D << std::string(Hertzian ? ", Hertz-Mindlin" : ", linear") << ", μ = "
+                 << friction_coefficient << ", dt = t_c/" << steps_per_contact
                  << ": work " << e.work << " J, dissipated " << e.dissipated_dashpot << " + "
                  << e.dissipated_background << " + friction " << e.dissipated_friction
                  << " J, rotational " << p.rotational_energy() << " J, max balance error "
                  << balance.error << " J = " << balance.relative_error() << " of the largest term");
   CHECK(e.work != 0);
-  CHECK(e.dissipated_friction > 0);
-  CHECK(p.rotational_energy() > 0);
+  if (friction_coefficient > 0) {
+    CHECK(e.dissipated_friction > 0);
+    CHECK(p.rotational_energy() > 0);
+  } else {  // nothing tangential at all
+    CHECK(e.dissipated_friction == 0);
+    CHECK(p.rotational_energy() == 0);
+  }
   return balance.relative_error();
 }
 }  // namespace
@@ -306,6 +323,15 @@ TEST_CASE_TEMPLATE("energy balance of a sheared frictional packing closes, at fi
   // the contacts on the peculiar velocity (LAMMPS's fix deform remap x): the box then works on
   // the elastic normal forces alone, and the balance closes as well
   CHECK(frictional_balance_error<D>(50, 0.5, dashpot_velocity::peculiar) < 5e-3);
+  // Hertz contacts with Mindlin's k_t = 8 G* a, which rescales the stored force as contacts
+  // unload: the balance closes as well, friction adding no error of its own to the Hertzian
+  // dashpot's first-order term (about 1e-2 at t_c/50 with μ = 0)
+  const double hertz_coarse = frictional_balance_error<D, true>(50, 0.5);
+  const double hertz_frictionless = frictional_balance_error<D, true>(50, 0.0);
+  const double hertz_fine = frictional_balance_error<D, true>(100, 0.5);
+  CHECK(hertz_coarse < 2e-2);
+  CHECK(hertz_coarse < 1.2 * hertz_frictionless);
+  CHECK(hertz_fine < 0.6 * hertz_coarse);
 }
 
 TEST_CASE("a time step above the tangential spring's limit is refused, naming it") {

@@ -10,7 +10,8 @@
 //   f_t = −k_t ξ − γ_t v_t                 sticking (the trial force)
 //   |f_t| > μ max(f_n, 0):                 sliding: f_t ← μ max(f_n, 0) f_t/|f_t| and
 //                                          ξ ← −(f_t + γ_t v_t)/k_t, the spring that the Coulomb bound
-//                                          leaves once the dashpot has its share
+//                                          leaves once the dashpot has its share (ξ ← 0 where the
+//                                          bound is 0: μ = 0, or a normal force that pulls)
 //
 // f_t acts on i and −f_t on j, at the contact point; the spring holds E_t = k_t |ξ|²/2 (potential
 // energy; turning it keeps it). The step's dissipation is the work the pair's relative motion did
@@ -147,7 +148,13 @@ struct linear_coulomb_friction {
     const S trial = r.force.norm();
     if (trial > bound) {
       r.force *= trial > S(0) ? bound / trial : S(0);
-      xi = -(r.force + tangential_damping * vt) / tangential_stiffness;
+      // without a normal force to bound it (μ = 0, or a contact that pulls) the spring holds
+      // nothing; otherwise what the bound leaves once the dashpot has its share
+      if (bound > S(0)) {
+        xi = -(r.force + tangential_damping * vt) / tangential_stiffness;
+      } else {
+        xi.setZero();
+      }
       r.sliding = true;
     }
     r.dissipation = -r.force.dot(vt) * c.dt - (energy(history) - stored);
@@ -217,7 +224,11 @@ struct mindlin_coulomb_friction {
     const S trial = r.force.norm();
     if (trial > bound) {
       r.force *= trial > S(0) ? bound / trial : S(0);
-      f_elastic = r.force + tangential_damping * vt;
+      if (bound > S(0)) {
+        f_elastic = r.force + tangential_damping * vt;
+      } else {
+        f_elastic.setZero();
+      }
       r.sliding = true;
     }
     if (!(kt > S(0))) f_elastic.setZero();  // no contact area holds no force
