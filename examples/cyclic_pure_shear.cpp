@@ -50,6 +50,7 @@ struct config {
   std::size_t samples_per_cycle = 80, strain_steps_per_cycle = 80, vtk_every = 0,
               contacts_every = 0, checkpoint_every = 0;
   std::string restart, preconditioner = "block_jacobi", warm_start = "off";
+  std::string drive = "affine", friction_frame = "affine", dashpot = "full";
   io::parameter_list flags;  // every flag's value but --restart's, for the checkpoint
   bool moduli = false, quiet = false, untracked = false, no_plots = false;
   bool statics() const { return solver != "verlet"; }
@@ -101,7 +102,17 @@ config parse(int argc, char** argv) {
             "neighbour-list skin as a fraction of the largest radius (cost only: the forces are "
             "the same to rounding)");
   cl.number("--background-damping", o.background_damping,
-            "background friction on the peculiar velocity [N s/m]");
+            "background friction [N s/m] on the velocity of --friction-frame");
+  cl.choice("--drive", c.drive, {"affine", "images-only"},
+            "how the box drives the packing: affine (every box change maps the positions "
+            "affinely) or images-only (positions stay, the periodic images move: the walls drag "
+            "the packing; dynamics, 2D, double precision)");
+  cl.choice("--friction-frame", c.friction_frame, {"affine", "absolute"},
+            "background friction of the shear acts on the velocity relative to the affine field "
+            "(affine) or to the lab frame (absolute); the preparation keeps the affine frame");
+  cl.choice("--dashpot-velocity", c.dashpot, {"full", "peculiar"},
+            "the contact dashpot sees the full relative velocity (peculiar + affine) or, under "
+            "--drive affine, the peculiar part only (LAMMPS's fix deform remap x)");
   cl.choice("--relaxation", c.relaxation, {"dynamics", "fire"},
             "how the preparation relaxes the compressed packing: damped dynamics until "
             "--relaxation-threshold (the seed's way), or FIRE to a force balance (faster; another "
@@ -166,6 +177,15 @@ config parse(int argc, char** argv) {
       {!(c.tolerance > 0), "--tolerance must be positive"},
       {c.statics() && c.precision == "float",
        "the static solvers run in double: drop --precision float"},
+      {c.drive == "images-only" && c.dashpot == "peculiar",
+       "--dashpot-velocity peculiar needs --drive affine: under images-only the dashpot of a pair "
+       "across the moving seam always sees the images' velocity"},
+      {c.drive == "images-only" && c.statics(),
+       "the quasi-static path steps the box affinely: --drive images-only runs with --solver "
+       "verlet only"},
+      {c.drive == "images-only" && (c.dimension != 2 || c.precision != "double"),
+       "--drive images-only is built for 2D in double precision (the seed's setting): drop "
+       "--dimension 3 and --precision float"},
       {c.statics() && (spc || inertial),
        "--solver " + c.solver +
            " takes --strain-steps-per-cycle, not --steps-per-cycle or --inertial-number"}};
@@ -292,7 +312,10 @@ cost_estimate time_statics(System& trial, Particles q, const quasi_static<Solver
   return e;
 }
 
-template <Scalar S, int D>
+/// The seed's quasi-static criterion: E_kin/E_pot below this throughout (SPEC §3).
+constexpr double quasi_static_energy_ratio = 0.002;
+
+template <Scalar S, int D, class Drive>
 int run(const config& c) {
   const auto wall_start = std::chrono::steady_clock::now();
   const auto& o = c.packing;
@@ -352,12 +375,18 @@ int run(const config& c) {
   // statics: the protocol's time is a parameter of the box path (one unit per strain step)
   const double cycle_time = double(steps_per_cycle) * (c.statics() ? 1.0 : dt);
   using shear = boundary::pure_shear<D, boundary::any_stretch>;
-  using box_type = boundary::periodic_box<D, shear>;
+  using box_type = boundary::periodic_box<D, shear, Drive>;
   const auto make_system = [&](const box_type& box) {
     return granum::particle_system(
         law, box, neighbor::verlet_list<D>({.skin_fraction = c.skin}),
-        damping::background_friction<S>(S(o.background_damping)),
-        system_options{.track_energy = !c.untracked, .threads = o.threads});
+        damping::background_friction<S>(S(o.background_damping),
+                                        c.friction_frame == "absolute"
+                                            ? damping::reference_frame::absolute
+                                            : damping::reference_frame::affine),
+        system_options{.dashpot = c.dashpot == "peculiar" ? dashpot_velocity::peculiar
+                                                          : dashpot_velocity::full,
+                       .track_energy = !c.untracked,
+                       .threads = o.threads});
   };
   auto sys = make_system(
       box_type(shear(lengths, boundary::make_stretch(profile, c.amplitude, cycle_time))));
@@ -394,7 +423,10 @@ int run(const config& c) {
   if (!saved) io::write_packing(c.output + "/packing_initial.csv", p, sys.boundary());
 
   // 3. the run, with its observers; the checkpoint writer last
-  trace_recorder<D> trace(out, {mean_diameter, o.density, c.inertial_number});
+  trace_recorder<D> trace(out, {.mean_diameter = mean_diameter,
+                               .density = o.density,
+                               .inertial_target = c.inertial_number,
+                               .energy_ratio_limit = quasi_static_energy_ratio});
   cycle_recorder cycles(out);
   energy_balance balance;
   vtk_series<D> vtk(c.output, c.vtk_every);
@@ -425,7 +457,7 @@ int run(const config& c) {
   }
   out.close();
   warnings.insert(warnings.end(), result.warnings.begin(), result.warnings.end());
-  if (const auto w = trace.inertial_warning(); !w.empty()) warnings.push_back(w);
+  if (const auto w = trace.quasi_static_warning(); !w.empty()) warnings.push_back(w);
   io::write_packing(c.output + "/packing_final.csv", p, sys.boundary());
   const auto now = std::chrono::steady_clock::now();
   const double wall = std::chrono::duration<double>(now - wall_start).count(),
@@ -461,8 +493,9 @@ int run(const config& c) {
                  {"normal_damping", gamma_n},
                  {"background_damping", o.background_damping},
                  {"skin_fraction", c.skin},
-                 {"dashpot_velocity", "full"},
-                 {"background_friction_frame", "affine"},
+                 {"drive", c.drive},
+                 {"dashpot_velocity", c.dashpot},
+                 {"background_friction_frame", c.friction_frame},
                  {"relaxation", c.relaxation},
                  {"relaxation_threshold", o.relaxation_threshold},
                  {"input", c.input}});
@@ -478,6 +511,12 @@ int run(const config& c) {
       return c.untracked ? io::json("not tracked (--no-energy-tracking)") : io::json(v);
     };
     summary.update({{"max_inertial_number", trace.max_inertial_number},
+                    {"max_ekin_over_epot", trace.max_energy_ratio},
+                    {"quasi_static",
+                     {{"met", trace.quasi_static()},
+                      {"criterion", granum::detail::concat(
+                                        "E_kin/E_pot < ", quasi_static_energy_ratio,
+                                        " at every sample after the first 1 % of the first cycle")}}},
                     {"energy_tracked", !c.untracked},
                     {"energy_balance_error", tracked(balance.relative_error())},
                     {"energy_balance_error_joule", tracked(balance.error)}});
@@ -510,8 +549,12 @@ int run(const config& c) {
 int main(int argc, char** argv) {
   return examples::run_program("cyclic_pure_shear", [&] {
     const config c = parse(argc, argv);
+    // images-only is instantiated for 2D double only (parse refuses the rest): every
+    // instantiation compiles the whole run
+    using affine = boundary::affine_remap;
+    if (c.drive == "images-only") return run<double, 2, boundary::images_only>(c);
     const bool single = c.precision == "float";
-    if (c.dimension == 2) return single ? run<float, 2>(c) : run<double, 2>(c);
-    return single ? run<float, 3>(c) : run<double, 3>(c);
+    if (c.dimension == 2) return single ? run<float, 2, affine>(c) : run<double, 2, affine>(c);
+    return single ? run<float, 3, affine>(c) : run<double, 3, affine>(c);
   });
 }

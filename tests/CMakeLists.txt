@@ -67,6 +67,12 @@ if(GRANUM_BUILD_EXAMPLES)
   add_test(NAME cyclic_pure_shear_restart
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/programs/check_restart.py
             $<TARGET_FILE:cyclic_pure_shear> ${CMAKE_CURRENT_BINARY_DIR}/restart-runs)
+  # the figure-3 study tool at 60 disks (a few seconds); skipped without numpy and matplotlib
+  add_test(NAME figure3_study_smoke
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/programs/check_figure3.py
+            $<TARGET_FILE:cyclic_pure_shear> ${PROJECT_SOURCE_DIR}/benchmarks/studies/figure3.py
+            ${CMAKE_CURRENT_BINARY_DIR}/figure3-smoke)
+  set_tests_properties(figure3_study_smoke PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 
 # LAMMPS reads granum's data files and granum reads LAMMPS's, when LAMMPS is installed.

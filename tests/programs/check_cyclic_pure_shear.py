@@ -176,13 +176,34 @@ def main():
         print(f"      fit residual: rms p {fit['residual']['rms_p']:.3g} N/m, "
               f"rms tau {fit['residual']['rms_tau']:.3g} N/m" if fit else "      no fit")
 
-    # a fast shear raises the inertial-number warning
-    fast = os.path.join(scratch, "fast")
-    r = run(program, "--particles", "150", "--cycles", "1", "--steps-per-cycle", "800",
-            "--samples-per-cycle", "40", "--output", fast, "--quiet", "--no-plots", "--threads", "1")
-    warned = r.returncode == 0 and any("inertial number exceeded" in w
-                                       for w in json.load(open(os.path.join(fast, "summary.json")))["warnings"])
-    check(warned, "a fast shear warns that the inertial number exceeded the target")
+    # the quasi-static check (E_kin/E_pot < 0.002 after the first 1 % of the first cycle): one
+    # message on a fast shear, none on a slow one; its maximum is the trace's
+    def quasi_static_check(name, *args):
+        target = os.path.join(scratch, name)
+        r = run(program, "--cycles", "1", "--samples-per-cycle", "40", *args,
+                "--output", target, "--quiet", "--no-plots", "--threads", "1")
+        s = json.load(open(os.path.join(target, "summary.json"))) if r.returncode == 0 else {}
+        per_cycle = s.get("parameters", {}).get("steps_per_cycle", 1)
+        traced = max(float(t["ekin_over_epot"]) for t in rows(os.path.join(target, "trace.csv"))
+                     if 100 * int(t["step"]) >= per_cycle) if s else float("nan")
+        messages = [w for w in s.get("warnings", []) if "quasi-static" in w or "inertial" in w]
+        return s, traced, messages
+
+    s, traced, messages = quasi_static_check("fast", "--input", os.path.join(out, "packing_final.csv"),
+                                             "--steps-per-cycle", "800")
+    check(s.get("max_ekin_over_epot") == traced and traced > 0.002
+          and s.get("quasi_static", {}).get("met") is False,
+          f"a fast shear: E_kin/E_pot reaches {traced:.3g} > 0.002 (the trace's maximum) and is "
+          f"not quasi-static")
+    check(len(messages) == 1 and "not quasi-static" in messages[0] and "inertial number" in messages[0],
+          f"a fast shear gives one quasi-static warning with the inertial number ({messages})")
+    # a freshly relaxed packing (a sheared one may hold a rearrangement ready to go)
+    s, traced, messages = quasi_static_check("slow", "--particles", "150", "--inertial-number", "3e-4",
+                                             "--amplitude", "0.00025")
+    check(s.get("max_ekin_over_epot") == traced and traced < 0.002
+          and s.get("quasi_static", {}).get("met") is True and not messages,
+          f"a slow shear: E_kin/E_pot at most {traced:.3g} < 0.002, quasi-static, no warning "
+          f"({messages})")
 
     # without energy tracking the summary says so instead of giving a number
     untracked = os.path.join(scratch, "untracked")
@@ -210,6 +231,33 @@ def main():
     check(r.returncode == 0 and len(rows(os.path.join(again, "trace.csv"))) == 41, "runs from --input")
     check(0 <= r.stderr.find("cost estimate: ") < r.stderr.find("done: "),
           "without --quiet the cost estimate is printed before the run")
+
+    # the drive and frame readings reach summary.json; from one packing at rest, images-only and
+    # the affine drive start from the same stress (the same positions and velocities, the box
+    # not yet moving)
+    readings = os.path.join(scratch, "images_only")
+    r = run(program, "--input", os.path.join(out, "packing_final.csv"), "--cycles", "1",
+            "--samples-per-cycle", "40", "--drive", "images-only", "--friction-frame", "absolute",
+            "--output", readings, "--quiet", "--no-plots", "--threads", "1")
+    check(r.returncode == 0, f"--drive images-only run exits 0 ({r.stderr.strip()[-200:]})")
+    params = json.load(open(os.path.join(readings, "summary.json")))["parameters"] if r.returncode == 0 else {}
+    check((params.get("drive"), params.get("background_friction_frame"), params.get("dashpot_velocity"))
+          == ("images-only", "absolute", "full"), f"summary.json records the readings ({params.get('drive')}, "
+          f"{params.get('background_friction_frame')}, {params.get('dashpot_velocity')})")
+    peculiar = os.path.join(scratch, "peculiar")
+    r = run(program, "--input", os.path.join(out, "packing_final.csv"), "--cycles", "1",
+            "--samples-per-cycle", "40", "--dashpot-velocity", "peculiar", "--output", peculiar,
+            "--quiet", "--no-plots", "--threads", "1")
+    params = json.load(open(os.path.join(peculiar, "summary.json")))["parameters"] if r.returncode == 0 else {}
+    check((params.get("drive"), params.get("background_friction_frame"), params.get("dashpot_velocity"))
+          == ("affine", "affine", "peculiar"), "summary.json records --dashpot-velocity peculiar")
+    if os.path.isfile(os.path.join(readings, "trace.csv")):
+        start_affine, start_images = rows(os.path.join(again, "trace.csv"))[0], rows(os.path.join(readings, "trace.csv"))[0]
+        scale = abs(float(start_affine["p"]))
+        gap = max(abs(float(start_affine[k]) - float(start_images[k]))
+                  for k in ("sigma_xx", "sigma_yy", "sigma_xy", "p", "tau"))
+        check(gap <= 1e-12 * scale, f"images-only and affine start from the same stress "
+              f"(difference {gap:.1e} N/m at p = {scale:.4g} N/m)")
 
     # the quasi-static path: a static solver, one row per strain step, and the moduli
     static = os.path.join(scratch, "static")
@@ -248,7 +296,12 @@ def main():
                          (["--cycles", "12abc"], "--cycles"), (["--dt", "nan"], "--dt"),
                          (["--density", "inf"], "--density"), (["--particles", "1e30"], "--particles"),
                          (["--vtk-every", "-1"], "--vtk-every"), (["--seed", "99999999999999999999"], "--seed"),
-                         (["--input", ""], "--input")):
+                         (["--input", ""], "--input"),
+                         # the drive readings the program refuses
+                         (["--drive", "images-only", "--dashpot-velocity", "peculiar"], "--dashpot-velocity peculiar needs"),
+                         (["--drive", "images-only", "--solver", "fire"], "--drive images-only runs with"),
+                         (["--drive", "images-only", "--precision", "float"], "--drive images-only is built"),
+                         (["--drive", "sideways"], "--drive")):
         target = os.path.join(scratch, "refused")
         shutil.rmtree(target, ignore_errors=True)
         r = run(program, *args, "--particles" if "--particles" not in args else "--quiet",

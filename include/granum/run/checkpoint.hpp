@@ -128,6 +128,8 @@ void save_accumulated(io::checkpoint& c, const trace_recorder<D>& t) {
   c.put_value<double>("run.trace.max_inertial_number", t.max_inertial_number);
   c.put_array<std::uint64_t>("run.trace.inertial_exceeded",
                              {std::uint64_t(t.inertial_exceeded), t.inertial_exceeded_at});
+  c.put_value<double>("run.trace.max_energy_ratio", t.max_energy_ratio);
+  c.put_value<std::uint64_t>("run.trace.max_energy_ratio_at", t.max_energy_ratio_at);
 }
 template <int D>
 void restore_accumulated(const io::checkpoint& c, trace_recorder<D>& t) {
@@ -135,6 +137,8 @@ void restore_accumulated(const io::checkpoint& c, trace_recorder<D>& t) {
   const auto v = c.array<std::uint64_t>("run.trace.inertial_exceeded", 2);
   t.inertial_exceeded = v[0] != 0;
   t.inertial_exceeded_at = std::size_t(v[1]);
+  t.max_energy_ratio = c.value<double>("run.trace.max_energy_ratio");
+  t.max_energy_ratio_at = std::size_t(c.value<std::uint64_t>("run.trace.max_energy_ratio_at"));
 }
 
 template <int D>

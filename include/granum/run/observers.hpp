@@ -50,8 +50,12 @@ inline std::string axis_columns(int dimension, const std::string& prefix, bool d
 struct trace_options {
   double mean_diameter;  ///< d̄ of the inertial number [m]
   double density;        ///< ρ of the inertial number
-  /// The inertial number above which the run is flagged (inertial_exceeded).
+  /// The inertial number the run was set up for (reported by quasi_static_warning).
   double inertial_target = std::numeric_limits<double>::infinity();
+  /// The quasi-static criterion: E_kin/E_pot below this at every sample after the first
+  /// energy_ratio_grace of the first cycle (the seed's 0.002; infinity: not checked).
+  double energy_ratio_limit = std::numeric_limits<double>::infinity();
+  double energy_ratio_grace = 0.01;  ///< the fraction of the first cycle left out of the check
 };
 
 /// trace.csv: step,time,cycle,gamma,eps_αα…,L_α…,sigma_αα…,sigma_xy,p,tau,tau_over_p,
@@ -93,6 +97,12 @@ class trace_recorder {
         inertial_exceeded = true;
         inertial_exceeded_at = info.step;
       }
+      const bool grace = info.steps_per_cycle > 0 && info.step < info.steps_per_cycle &&
+                         double(info.step) < options_.energy_ratio_grace * double(info.steps_per_cycle);
+      if (!grace && e.ratio > max_energy_ratio) {
+        max_energy_ratio = e.ratio;
+        max_energy_ratio_at = info.step;
+      }
     }
     std::ostream& o = *out_;
     o << info.step << ',' << exact(statics ? 0.0 : info.time) << ',' << info.cycle << ','
@@ -109,18 +119,34 @@ class trace_recorder {
       << exact(fab.coordination_without_rattlers) << '\n';
   }
 
-  /// "the inertial number exceeded the target ... from step ... on (maximum ...)", or empty.
-  std::string inertial_warning() const {
-    if (!inertial_exceeded) return {};
-    return granum::detail::concat("the inertial number exceeded the target ",
-                                  options_.inertial_target, " from step ", inertial_exceeded_at,
-                                  " on (maximum ", max_inertial_number, ")");
+  /// Whether the samples so far meet the quasi-static criterion (always in statics).
+  bool quasi_static() const noexcept { return !(max_energy_ratio >= options_.energy_ratio_limit); }
+
+  /// The one quasi-static check of a dynamics run: empty when every sample after the grace
+  /// period had E_kin/E_pot below the limit; otherwise one message with the largest ratio, where
+  /// it was, and the inertial number against the target the run was set up for.
+  std::string quasi_static_warning() const {
+    if (quasi_static()) return {};
+    std::string inertial = granum::detail::concat("the inertial number reached ",
+                                                  max_inertial_number);
+    if (std::isfinite(options_.inertial_target))
+      inertial += granum::detail::concat(
+          " against the target ", options_.inertial_target,
+          inertial_exceeded ? granum::detail::concat(" (above it from step ", inertial_exceeded_at, ")")
+                            : std::string(" (never above it)"));
+    return granum::detail::concat(
+        "not quasi-static: E_kin/E_pot reached ", max_energy_ratio, " at step ",
+        max_energy_ratio_at, ", above the limit ", options_.energy_ratio_limit, " (checked after the first ",
+        100 * options_.energy_ratio_grace, " % of the first cycle); ", inertial,
+        "; a slower shear (a lower inertial number or more steps per cycle) meets it");
   }
 
   // accumulated over the run
   double max_inertial_number = 0;        ///< the largest inertial number sampled (dynamics)
   bool inertial_exceeded = false;        ///< whether it went above the target
   std::size_t inertial_exceeded_at = 0;  ///< the first step it did
+  double max_energy_ratio = 0;           ///< the largest E_kin/E_pot after the grace period
+  std::size_t max_energy_ratio_at = 0;   ///< the step of that sample
 
  private:
   trace_options options_;

@@ -1,0 +1,345 @@
+#!/usr/bin/env python3
+"""The seed's figure 3 (pressure at the start of each cycle) and figure 2 (the last loops) over a
+sweep of one factor of cyclic_pure_shear.
+
+A study varies one factor; every other setting is the base (the program's defaults unless given
+here). Each (setting, seed, N) is one run of cyclic_pure_shear in its own directory under --work;
+all runs of one (N, seed) start from the same packing, prepared once (packings/N<N>_s<seed>), so
+that a difference between settings is not a difference of packings. A run whose summary.json says
+"completed" with the cycles asked for is not run again; one that stopped with a checkpoint is
+resumed from it (--restart), any other is run from the start. Writes, for a study named NAME:
+
+  OUTPUT/NAME.csv  one row per run: setting, seed, N, cycles, p0, p at cycles 10, 50, 100, 200
+                   (empty where not reached), the limit (the mean over the last 10 cycle starts)
+                   and limit/p0, the cycles to within 5 % of the limit (the first cycle from which
+                   p stays within 5 % of it), the largest E_kin/E_pot after the first 1 % of the
+                   first cycle, whether the run met the quasi-static criterion, steps per cycle,
+                   CPU and wall seconds of the shear, status and directory
+  OUTPUT/NAME.png  p/p0 and p at the start of each cycle against the cycle, one curve per setting
+                   and seed, with the seed's figure-3 values (25 N/m at cycle 0; the limit 6.5 N/m,
+                   0.26 p0, from about cycle 100); beside them the last cycle's p-gamma and
+                   tau/p-gamma loops of each setting (first seed)
+
+Factors (--factor) and the values --values takes (comma-separated):
+  amplitude   the wall-law amplitude g                        e.g. 0.00025,0.001,0.002,0.005,0.01
+  profile     one-sided, symmetric
+  drive       readings of the drive and frames: default (affine drive, friction on the peculiar
+              velocity, full dashpot), images-only, images-only-absolute (images-only drive,
+              friction on the absolute velocity), absolute, peculiar, absolute-peculiar (affine
+              drive; absolute friction and/or a dashpot on the peculiar velocity)
+  seed        the preparation's random seed                   e.g. 1,2,3,4
+  particles   N                                               e.g. 2000,10000,40000
+  rate        the inertial number of the shear                e.g. 1e-3,3e-4,1e-4
+
+The studies of docs/fidelity.md, one line each (run under nice; --jobs 2 runs two at a time):
+  nice -n 19 python3 benchmarks/studies/figure3.py --factor amplitude \
+      --values 0.00025,0.001,0.002,0.005,0.01 --particles 2000 --cycles 200
+  nice -n 19 python3 benchmarks/studies/figure3.py --factor drive --name drive_g0.001 \
+      --amplitude 0.001 --values default,images-only-absolute,absolute,peculiar --particles 2000 --cycles 200
+  nice -n 19 python3 benchmarks/studies/figure3.py --factor drive --name drive_g0.01 \
+      --amplitude 0.01 --values default,images-only-absolute,absolute,peculiar --particles 2000 --cycles 200
+
+usage: figure3.py --factor F --values V1,V2,... [--name NAME] [--amplitude G] [--profile P]
+                  [--drive R] [--seeds 1,2] [--particles N] [--cycles C] [--inertial-number I]
+                  [--program build/examples/cyclic_pure_shear] [--work study-out]
+                  [--output study-out] [--jobs 1] [--checkpoint-every 1000000] [--dry-run]
+                  [--smoke]
+"""
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def ensure_plotting_python():
+    """Re-runs this script with an interpreter that has numpy and matplotlib, found the way the
+    programs find theirs: $GRANUM_PYTHON, /usr/bin/python3, python3."""
+    try:
+        import matplotlib  # noqa: F401
+        import numpy  # noqa: F401
+        return
+    except ImportError:
+        pass
+    if os.environ.get("GRANUM_FIGURE3_REEXEC"):
+        sys.exit("figure3.py: no Python interpreter with numpy and matplotlib found (tried "
+                 "$GRANUM_PYTHON, /usr/bin/python3, python3); install python3-matplotlib or set "
+                 "GRANUM_PYTHON")
+    for candidate in (os.environ.get("GRANUM_PYTHON"), "/usr/bin/python3", "python3"):
+        if not candidate:
+            continue
+        probe = subprocess.run([candidate, "-c", "import matplotlib, numpy"],
+                               capture_output=True)
+        if probe.returncode == 0:
+            env = dict(os.environ, GRANUM_FIGURE3_REEXEC="1")
+            os.execvpe(candidate, [candidate, os.path.abspath(__file__), *sys.argv[1:]], env)
+    sys.exit("figure3.py: no Python interpreter with numpy and matplotlib found (tried "
+             "$GRANUM_PYTHON, /usr/bin/python3, python3); install python3-matplotlib or set "
+             "GRANUM_PYTHON")
+
+
+# the drive and frame readings: program flags of each
+READINGS = {
+    "default": [],
+    "images-only": ["--drive", "images-only"],
+    "images-only-absolute": ["--drive", "images-only", "--friction-frame", "absolute"],
+    "absolute": ["--friction-frame", "absolute"],
+    "peculiar": ["--dashpot-velocity", "peculiar"],
+    "absolute-peculiar": ["--friction-frame", "absolute", "--dashpot-velocity", "peculiar"],
+}
+FACTORS = ("amplitude", "profile", "drive", "seed", "particles", "rate")
+COLUMNS = ["setting", "seed", "N", "cycles", "p0", "p10", "p50", "p100", "p200", "p_limit",
+           "limit_over_p0", "cycles_to_5pct", "max_ekin_over_epot", "quasi_static",
+           "steps_per_cycle", "cpu_seconds", "wall_seconds", "status", "run"]
+SEED_P0, SEED_LIMIT, SEED_LIMIT_FROM = 25.0, 6.5, 100  # the seed's figure 3 [N/m], [cycle]
+
+
+class StudyError(Exception):
+    pass
+
+
+def number_text(x):
+    return f"{x:g}"
+
+
+def run_settings(args, value):
+    """(label, particles, seed, flags) of one setting of the factor, for each seed."""
+    base = {"amplitude": args.amplitude, "profile": args.profile, "drive": args.drive,
+            "particles": args.particles, "rate": args.inertial_number}
+    seeds = args.seeds
+    if args.factor == "seed":
+        seeds = [int(value)]
+    else:
+        key = args.factor
+        base[key] = value if key in ("profile", "drive") else (
+            int(value) if key == "particles" else float(value))
+    if base["drive"] not in READINGS:
+        raise StudyError(f"unknown drive reading '{base['drive']}' (known: {', '.join(READINGS)})")
+    if base["profile"] not in ("one-sided", "symmetric"):
+        raise StudyError(f"--profile must be one-sided or symmetric, not '{base['profile']}'")
+    flags = ["--amplitude", number_text(base["amplitude"]), "--profile", base["profile"],
+             "--inertial-number", number_text(base["rate"]), *READINGS[base["drive"]]]
+    name = (f"g{number_text(base['amplitude'])}_{base['profile']}_{base['drive']}"
+            f"_I{number_text(base['rate'])}")
+    return [(value, base["particles"], seed, name, flags) for seed in seeds]
+
+
+def complete(summary_path, cycles):
+    try:
+        with open(summary_path) as f:
+            s = json.load(f)
+    except (OSError, ValueError):
+        return False
+    return s.get("status") == "completed" and s.get("parameters", {}).get("cycles") == cycles
+
+
+def prepare_packing(args, particles, seed):
+    """The packing of (N, seed): a run of one short ramp whose packing_initial.csv the runs read."""
+    directory = os.path.join(args.work, "packings", f"N{particles}_s{seed}")
+    packing = os.path.join(directory, "packing_initial.csv")
+    if complete(os.path.join(directory, "summary.json"), 1):
+        return packing
+    command = [args.program, "--particles", str(particles), "--seed", str(seed), "--profile",
+               "ramp", "--amplitude", "1e-6", "--steps-per-cycle", "20", "--samples-per-cycle",
+               "20", "--threads", "1", "--quiet", "--no-plots", "--output", directory]
+    if args.dry_run:
+        print(" ".join(command))
+        return packing
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise StudyError(f"preparing N = {particles}, seed {seed} failed: {result.stderr.strip()}")
+    return packing
+
+
+def run_one(args, particles, seed, name, flags, packing):
+    """Runs (or resumes) one setting; returns its directory, or raises StudyError."""
+    directory = os.path.join(args.work, f"N{particles}_s{seed}", f"{name}_c{args.cycles}")
+    summary = os.path.join(directory, "summary.json")
+    if complete(summary, args.cycles):
+        return directory, "reused"
+    checkpoint = os.path.join(directory, "checkpoint.bin")
+    command = [args.program, "--input", packing, "--seed", str(seed), "--cycles", str(args.cycles), *flags,
+               "--threads", "1", "--quiet", "--no-plots", "--output", directory]
+    if args.checkpoint_every > 0:
+        command += ["--checkpoint-every", str(args.checkpoint_every)]
+    if os.path.isfile(checkpoint):
+        command += ["--restart", checkpoint]
+        how = "resumed"
+    else:
+        how = "ran"
+    if args.dry_run:
+        print(" ".join(command))
+        return directory, "dry run"
+    start = time.time()
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0 or not complete(summary, args.cycles):
+        raise StudyError(f"{directory}: exit {result.returncode}: {result.stderr.strip()[-400:]}")
+    print(f"{how} {directory} in {time.time() - start:.0f} s", flush=True)
+    return directory, how
+
+
+def read_csv(path):
+    import numpy as np
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise StudyError(f"{path}: no rows")
+    return {key: np.array([float(r[key]) for r in rows]) for key in rows[0]}
+
+
+def measures(directory):
+    """The table row of a finished run (without the setting)."""
+    with open(os.path.join(directory, "summary.json")) as f:
+        s = json.load(f)
+    cycles = read_csv(os.path.join(directory, "cycles.csv"))
+    p = cycles["p"]
+    last = len(p) - 1
+    limit = float(p[max(1, last - 9):].mean())
+    within = abs(p - limit) <= 0.05 * limit
+    settle = last
+    while settle > 0 and within[settle - 1]:
+        settle -= 1
+    params = s["parameters"]
+    return {
+        "seed": params["seed"], "N": params["particles"], "cycles": last,
+        "p0": f"{p[0]:.6g}",
+        **{f"p{c}": (f"{p[c]:.6g}" if c <= last else "") for c in (10, 50, 100, 200)},
+        "p_limit": f"{limit:.6g}", "limit_over_p0": f"{limit / p[0]:.4f}",
+        "cycles_to_5pct": settle,
+        "max_ekin_over_epot": f"{s.get('max_ekin_over_epot', float('nan')):.3g}",
+        "quasi_static": int(bool(s.get("quasi_static", {}).get("met", False))),
+        "steps_per_cycle": params.get("steps_per_cycle", ""),
+        "cpu_seconds": f"{s.get('shear_cpu_time_seconds', float('nan')):.1f}",
+        "wall_seconds": f"{s.get('shear_wall_time_seconds', float('nan')):.1f}",
+        "status": s.get("status"), "run": os.path.relpath(directory, ROOT),
+    }
+
+
+def plot(path, factor, runs):
+    """runs: (setting, seed, directory) in order."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 4, figsize=(20, 4.6))
+    colors = {}
+    longest = 1
+    for setting, seed, directory in runs:
+        color = colors.setdefault(setting, f"C{len(colors) % 10}")
+        cycles = read_csv(os.path.join(directory, "cycles.csv"))
+        longest = max(longest, int(cycles["cycle"][-1]))
+        label = f"{factor} = {setting}, seed {seed}"
+        axes[0].plot(cycles["cycle"], cycles["p"] / cycles["p"][0], "-", color=color, lw=1.2,
+                     label=label)
+        axes[1].plot(cycles["cycle"], cycles["p"], "-", color=color, lw=1.2, label=label)
+    last_cycle = max(longest, SEED_LIMIT_FROM + 20)
+    for ax, start, limit in ((axes[0], 1.0, SEED_LIMIT / SEED_P0), (axes[1], SEED_P0, SEED_LIMIT)):
+        ax.plot([0], [start], "ks", ms=7, label="seed, figure 3: start")
+        ax.plot([SEED_LIMIT_FROM, last_cycle], [limit, limit], "k--", lw=1.5,
+                label="seed, figure 3: limit from cycle ~100")
+        ax.set_xlabel("cycle")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(r"$p/p_0$ at the start of the cycle")
+    axes[0].set_ylim(0, 1.1)
+    axes[1].set_ylabel(r"$p$ at the start of the cycle [N/m]")
+    axes[1].set_ylim(bottom=0)
+    axes[0].legend(fontsize=7)
+    seen = set()
+    for setting, seed, directory in runs:
+        if setting in seen:
+            continue
+        seen.add(setting)
+        with open(os.path.join(directory, "summary.json")) as f:
+            k = json.load(f)["parameters"]["samples_per_cycle"]
+        trace = read_csv(os.path.join(directory, "trace.csv"))
+        rows = slice(len(trace["step"]) - 1 - k, len(trace["step"]))
+        axes[2].plot(trace["gamma"][rows], trace["p"][rows], color=colors[setting], lw=1.2,
+                     label=f"{factor} = {setting}")
+        axes[3].plot(trace["gamma"][rows], trace["tau_over_p"][rows], color=colors[setting],
+                     lw=1.2)
+    axes[2].set_ylabel(r"$p$ [N/m], last cycle")
+    axes[3].set_ylabel(r"$\tau/p$, last cycle")
+    for ax in axes[2:]:
+        ax.set_xlabel(r"deviatoric strain $\gamma$")
+        ax.grid(alpha=0.3)
+    axes[2].legend(fontsize=7)
+    fig.suptitle(f"cyclic pure shear: {factor}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--factor", choices=FACTORS, required=True)
+    parser.add_argument("--values", required=True, help="comma-separated settings of the factor")
+    parser.add_argument("--name", help="the study's name: NAME.csv, NAME.png (default: the factor)")
+    parser.add_argument("--amplitude", type=float, default=0.001)
+    parser.add_argument("--profile", default="one-sided")
+    parser.add_argument("--drive", default="default", help="a drive reading (see --factor drive)")
+    parser.add_argument("--seeds", default="1", help="comma-separated preparation seeds")
+    parser.add_argument("--particles", type=int, default=2000)
+    parser.add_argument("--cycles", type=int, default=100)
+    parser.add_argument("--inertial-number", type=float, default=1e-3)
+    parser.add_argument("--program", default=os.path.join(ROOT, "build/examples/cyclic_pure_shear"))
+    parser.add_argument("--work", default=os.path.join(ROOT, "study-out"))
+    parser.add_argument("--output", default=os.path.join(ROOT, "study-out"))
+    parser.add_argument("--jobs", type=int, default=1, help="runs at a time (one thread each)")
+    parser.add_argument("--checkpoint-every", type=int, default=1_000_000,
+                        help="time steps between checkpoints (0: only when stopped by a signal), "
+                             "so that a stopped study resumes")
+    parser.add_argument("--dry-run", action="store_true", help="print the commands only")
+    parser.add_argument("--smoke", action="store_true",
+                        help="a tiny study (60 disks, 3 cycles) for the tests")
+    args = parser.parse_args()
+    ensure_plotting_python()
+    if args.smoke:
+        args.particles, args.cycles, args.checkpoint_every = 60, 3, 0
+    try:
+        args.seeds = [int(s) for s in args.seeds.split(",")]
+        values = [v for v in args.values.split(",") if v]
+        if not values:
+            raise StudyError("--values is empty")
+        if args.cycles < 1 or args.particles < 2 or args.jobs < 1:
+            raise StudyError("--cycles, --particles and --jobs must be positive")
+        if not os.access(args.program, os.X_OK):
+            raise StudyError(f"{args.program}: not an executable (build cyclic_pure_shear, or "
+                             "give --program)")
+        name = args.name or args.factor
+        plan = [r for v in values for r in run_settings(args, v)]
+        packings = {}
+        for _, particles, seed, _, _ in plan:
+            if (particles, seed) not in packings:
+                packings[particles, seed] = prepare_packing(args, particles, seed)
+        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+            futures = [pool.submit(run_one, args, particles, seed, run_name, flags,
+                                   packings[particles, seed])
+                       for _, particles, seed, run_name, flags in plan]
+            done = [f.result() for f in futures]
+        if args.dry_run:
+            return 0
+        os.makedirs(args.output, exist_ok=True)
+        table = os.path.join(args.output, f"{name}.csv")
+        with open(table, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=COLUMNS)
+            w.writeheader()
+            for (setting, _, _, _, _), (directory, _) in zip(plan, done):
+                w.writerow({"setting": setting, **measures(directory)})
+        plot(os.path.join(args.output, f"{name}.png"), args.factor,
+             [(setting, seed, directory)
+              for (setting, _, seed, _, _), (directory, _) in zip(plan, done)])
+        counts = {h: sum(1 for _, how in done if how == h) for h in ("ran", "resumed", "reused")}
+        print(f"{name}: {counts['ran']} run, {counts['resumed']} resumed, {counts['reused']} "
+              f"reused; {table}, {os.path.join(args.output, name + '.png')}")
+    except StudyError as e:
+        print(f"figure3.py: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,87 @@
+#!/usr/bin/env python3
+"""Smoke test of the figure-3 study tool (benchmarks/studies/figure3.py) at a tiny size.
+
+Runs a two-setting drive study of 60 disks, 3 cycles, and checks the CSV (columns, one row per
+run, p0 and the limit as the run's cycles.csv gives them), the PNG, and that a second invocation
+reuses every finished run instead of running it again. Exits 77 (skipped) when no interpreter
+with numpy and matplotlib is found.
+
+usage: check_figure3.py PROGRAM FIGURE3_PY SCRATCH_DIR
+"""
+import csv
+import os
+import shutil
+import subprocess
+import sys
+
+COLUMNS = ("setting,seed,N,cycles,p0,p10,p50,p100,p200,p_limit,limit_over_p0,cycles_to_5pct,"
+           "max_ekin_over_epot,quasi_static,steps_per_cycle,cpu_seconds,wall_seconds,status,run")
+failures = []
+
+
+def check(condition, what):
+    print(("ok    " if condition else "FAIL  ") + what)
+    if not condition:
+        failures.append(what)
+
+
+def plotting_python():
+    for candidate in (os.environ.get("GRANUM_PYTHON"), "/usr/bin/python3", "python3"):
+        if candidate and subprocess.run([candidate, "-c", "import matplotlib, numpy"],
+                                        capture_output=True).returncode == 0:
+            return candidate
+    return None
+
+
+def main():
+    program, tool, scratch = sys.argv[1:4]
+    python = plotting_python()
+    if python is None:
+        print("skipped: no Python with numpy and matplotlib")
+        return 77
+    shutil.rmtree(scratch, ignore_errors=True)
+    command = [python, tool, "--smoke", "--factor", "drive", "--values",
+               "default,images-only-absolute", "--seeds", "3", "--program", program,
+               "--work", scratch, "--output", scratch, "--name", "smoke"]
+    r = subprocess.run(command, capture_output=True, text=True)
+    check(r.returncode == 0 and "2 run, 0 resumed, 0 reused" in r.stdout,
+          f"the study runs its two settings ({r.stdout.strip()[-120:]} {r.stderr.strip()[-300:]})")
+    table = os.path.join(scratch, "smoke.csv")
+    with open(table, newline="") as f:
+        header = f.readline().strip()
+        f.seek(0)
+        rows = list(csv.DictReader(f))
+    check(header == COLUMNS, "smoke.csv columns")
+    check([r["setting"] for r in rows] == ["default", "images-only-absolute"]
+          and all(r["seed"] == "3" and r["N"] == "60" and r["cycles"] == "3" for r in rows),
+          "one row per setting, with the seed, N and cycles run")
+    for row in rows:
+        run_dir = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
+            os.path.abspath(tool)))), row["run"])
+        with open(os.path.join(run_dir, "cycles.csv"), newline="") as f:
+            p = [float(c["p"]) for c in csv.DictReader(f)]
+        # cycles 1..3: all of them are among the last ten cycle starts
+        limit = sum(p[1:]) / len(p[1:])
+        check(len(p) == 4 and abs(float(row["p0"]) - p[0]) <= 1e-5 * p[0]
+              and abs(float(row["p_limit"]) - limit) <= 1e-5 * limit
+              and abs(float(row["limit_over_p0"]) - limit / p[0]) <= 1e-4
+              and row["p10"] == "" and 0 <= int(row["cycles_to_5pct"]) <= 3,
+              f"{row['setting']}: p0 {row['p0']}, limit {row['p_limit']} as cycles.csv gives them")
+    with open(os.path.join(scratch, "smoke.png"), "rb") as f:
+        check(f.read(8) == b"\x89PNG\r\n\x1a\n", "smoke.png is a PNG")
+    # every run of the same packing reads it: the two start from one pressure
+    check(len(rows) == 2 and rows[0]["p0"] == rows[1]["p0"], "both settings start from one packing")
+    r = subprocess.run(command, capture_output=True, text=True)
+    check(r.returncode == 0 and "0 run, 0 resumed, 2 reused" in r.stdout,
+          f"a second invocation reuses the finished runs ({r.stdout.strip()[-80:]})")
+    r = subprocess.run([python, tool, "--smoke", "--factor", "drive", "--values", "sideways",
+                        "--program", program, "--work", scratch, "--output", scratch],
+                       capture_output=True, text=True)
+    check(r.returncode == 1 and "unknown drive reading 'sideways'" in r.stderr,
+          "an unknown reading is refused by name")
+    print(f"{len(failures)} failed" if failures else "all checks passed")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
