@@ -97,6 +97,7 @@ COLUMNS = ["setting", "seed", "N", "cycles", "p0", "p10", "p50", "p100", "p200",
            "limit_over_p0", "cycles_to_5pct", "max_ekin_over_epot", "quasi_static",
            "steps_per_cycle", "cpu_seconds", "wall_seconds", "status", "run"]
 SEED_P0, SEED_LIMIT, SEED_LIMIT_FROM = 25.0, 6.5, 100  # the seed's figure 3 [N/m], [cycle]
+QUASI_STATIC_RATIO = 0.002  # the seed's criterion, E_kin/E_pot below it (the program's check)
 
 
 class StudyError(Exception):
@@ -138,6 +139,24 @@ def complete(summary_path, cycles):
     return s.get("status") == "completed" and s.get("parameters", {}).get("cycles") == cycles
 
 
+def longer_run(args, particles, seed, name):
+    """A completed run of the same setting with more cycles than asked, or None: its first
+    cycles are those of the shorter run (the program's results do not depend on the run's
+    length or its threads), so the study reads them instead of running again."""
+    parent = os.path.join(args.work, f"N{particles}_s{seed}")
+    prefix = f"{name}_c"
+    try:
+        names = os.listdir(parent)
+    except OSError:
+        return None
+    for entry in sorted(names):
+        tail = entry[len(prefix):]
+        if entry.startswith(prefix) and tail.isdigit() and int(tail) > args.cycles and complete(
+                os.path.join(parent, entry, "summary.json"), int(tail)):
+            return os.path.join(parent, entry)
+    return None
+
+
 def prepare_packing(args, particles, seed):
     """The packing of (N, seed): a run of one short ramp whose packing_initial.csv the runs read."""
     directory = os.path.join(args.work, "packings", f"N{particles}_s{seed}")
@@ -156,12 +175,55 @@ def prepare_packing(args, particles, seed):
     return packing
 
 
+def run_directory(args, particles, seed, name):
+    return os.path.join(args.work, f"N{particles}_s{seed}", f"{name}_c{args.cycles}")
+
+
+def claim(directory):
+    """Takes the run's lock (DIR.lock, holding this process's id), waiting while another live
+    study holds it, so that two studies sharing a run do not run it twice; a lock whose process
+    is gone is taken over."""
+    lock = directory + ".lock"
+    os.makedirs(os.path.dirname(lock), exist_ok=True)
+    while True:
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            os.write(fd, str(os.getpid()).encode())
+            os.close(fd)
+            return lock
+        except FileExistsError:
+            try:
+                with open(lock) as f:
+                    holder = int(f.read().strip() or 0)
+                os.kill(holder, 0)
+            except (OSError, ValueError):
+                os.remove(lock)  # the holder is gone
+                continue
+            time.sleep(10)
+
+
 def run_one(args, particles, seed, name, flags, packing):
     """Runs (or resumes) one setting; returns its directory, or raises StudyError."""
-    directory = os.path.join(args.work, f"N{particles}_s{seed}", f"{name}_c{args.cycles}")
+    directory = run_directory(args, particles, seed, name)
     summary = os.path.join(directory, "summary.json")
     if complete(summary, args.cycles):
         return directory, "reused"
+    longer = longer_run(args, particles, seed, name)
+    if longer:
+        return longer, "reused"
+    if args.dry_run:
+        return run_locked(args, directory, flags, packing, seed)
+    lock = claim(directory)
+    try:
+        if complete(summary, args.cycles):  # another study ran it meanwhile
+            return directory, "reused"
+        return run_locked(args, directory, flags, packing, seed)
+    finally:
+        os.remove(lock)
+
+
+def run_locked(args, directory, flags, packing, seed):
+    summary = os.path.join(directory, "summary.json")
     checkpoint = os.path.join(directory, "checkpoint.bin")
     command = [args.program, "--input", packing, "--seed", str(seed), "--cycles", str(args.cycles), *flags,
                "--threads", "1", "--quiet", "--no-plots", "--output", directory]
@@ -183,20 +245,41 @@ def run_one(args, particles, seed, name, flags, packing):
     return directory, how
 
 
-def read_csv(path):
+def started(directory):
+    """Whether the run has a cycle start and a complete cycle to show."""
+    try:
+        with open(os.path.join(directory, "cycles.csv")) as f:
+            return sum(1 for _ in f) >= 3
+    except OSError:
+        return False
+
+
+def read_csv(path, most=None):
+    """The columns of a CSV file (at most its first `most` rows)."""
     import numpy as np
     with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
+        rows = list(csv.DictReader(f))[:most]
+    if rows and any(v is None or v == "" for v in rows[-1].values()):
+        rows.pop()  # the line a running program is writing
     if not rows:
         raise StudyError(f"{path}: no rows")
     return {key: np.array([float(r[key]) for r in rows]) for key in rows[0]}
 
 
-def measures(directory):
-    """The table row of a finished run (without the setting)."""
-    with open(os.path.join(directory, "summary.json")) as f:
-        s = json.load(f)
-    cycles = read_csv(os.path.join(directory, "cycles.csv"))
+def measures(directory, args, seed, particles):
+    """The table row of a run (without the setting); a run without a complete summary.json
+    (running, or stopped) is tabulated as far as its cycles.csv goes, with status "partial"."""
+    try:
+        with open(os.path.join(directory, "summary.json")) as f:
+            s = json.load(f)
+    except (OSError, ValueError):
+        s = {}
+    asked = s.get("parameters", {}).get("cycles")
+    if not (isinstance(asked, int) and asked >= args.cycles and s.get("status") == "completed"):
+        s = {"status": "partial", "parameters": {}}
+    elif asked > args.cycles:
+        s["status"] = f"completed (first {args.cycles} of {asked} cycles)"
+    cycles = read_csv(os.path.join(directory, "cycles.csv"), args.cycles + 1)
     p = cycles["p"]
     last = len(p) - 1
     limit = float(p[max(1, last - 9):].mean())
@@ -205,32 +288,45 @@ def measures(directory):
     while settle > 0 and within[settle - 1]:
         settle -= 1
     params = s["parameters"]
+    ratio = max_energy_ratio(directory, last)
+    share = last / params.get("cycles", last)  # of a longer run's cost: its first cycles' share
     return {
-        "seed": params["seed"], "N": params["particles"], "cycles": last,
+        "seed": seed, "N": particles, "cycles": last,
         "p0": f"{p[0]:.6g}",
         **{f"p{c}": (f"{p[c]:.6g}" if c <= last else "") for c in (10, 50, 100, 200)},
         "p_limit": f"{limit:.6g}", "limit_over_p0": f"{limit / p[0]:.4f}",
         "cycles_to_5pct": settle,
-        "max_ekin_over_epot": f"{s.get('max_ekin_over_epot', float('nan')):.3g}",
-        "quasi_static": int(bool(s.get("quasi_static", {}).get("met", False))),
+        "max_ekin_over_epot": f"{ratio:.3g}",
+        "quasi_static": int(ratio < QUASI_STATIC_RATIO),
         "steps_per_cycle": params.get("steps_per_cycle", ""),
-        "cpu_seconds": f"{s.get('shear_cpu_time_seconds', float('nan')):.1f}",
-        "wall_seconds": f"{s.get('shear_wall_time_seconds', float('nan')):.1f}",
+        "cpu_seconds": f"{share * s.get('shear_cpu_time_seconds', float('nan')):.1f}",
+        "wall_seconds": f"{share * s.get('shear_wall_time_seconds', float('nan')):.1f}",
         "status": s.get("status"), "run": os.path.relpath(directory, ROOT),
     }
 
 
-def plot(path, factor, runs):
-    """runs: (setting, seed, directory) in order."""
+def max_energy_ratio(directory, cycles):
+    """The largest E_kin/E_pot of the trace over the first `cycles` cycles, after the first 1 %
+    of the first cycle (the program's quasi-static check)."""
+    trace = read_csv(os.path.join(directory, "trace.csv"))
+    k = int((trace["cycle"] == 0).sum())
+    per_cycle = trace["step"][k] if len(trace["step"]) > k else float("inf")
+    keep = (trace["step"] * 100 >= per_cycle) & (trace["step"] <= cycles * per_cycle)
+    return float(trace["ekin_over_epot"][keep].max()) if keep.any() else float("nan")
+
+
+def plot(path, factor, runs, cycles_asked):
+    """runs: (setting, seed, directory) in order; each shown over its first cycles_asked cycles."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 4, figsize=(20, 4.6))
+    fig, grid = plt.subplots(2, 2, figsize=(13, 9))
+    axes = grid.ravel()
     colors = {}
     longest = 1
     for setting, seed, directory in runs:
         color = colors.setdefault(setting, f"C{len(colors) % 10}")
-        cycles = read_csv(os.path.join(directory, "cycles.csv"))
+        cycles = read_csv(os.path.join(directory, "cycles.csv"), cycles_asked + 1)
         longest = max(longest, int(cycles["cycle"][-1]))
         label = f"{factor} = {setting}, seed {seed}"
         axes[0].plot(cycles["cycle"], cycles["p"] / cycles["p"][0], "-", color=color, lw=1.2,
@@ -253,10 +349,13 @@ def plot(path, factor, runs):
         if setting in seen:
             continue
         seen.add(setting)
-        with open(os.path.join(directory, "summary.json")) as f:
-            k = json.load(f)["parameters"]["samples_per_cycle"]
         trace = read_csv(os.path.join(directory, "trace.csv"))
-        rows = slice(len(trace["step"]) - 1 - k, len(trace["step"]))
+        k = int((trace["cycle"] == 0).sum())  # samples per cycle
+        trace = {key: v[:cycles_asked * k + 1] for key, v in trace.items()}
+        full = (len(trace["step"]) - 1) // k  # the last complete cycle (a partial run's too)
+        if full < 1:
+            continue
+        rows = slice((full - 1) * k, full * k + 1)
         axes[2].plot(trace["gamma"][rows], trace["p"][rows], color=colors[setting], lw=1.2,
                      label=f"{factor} = {setting}")
         axes[3].plot(trace["gamma"][rows], trace["tau_over_p"][rows], color=colors[setting],
@@ -293,6 +392,8 @@ def main():
                         help="time steps between checkpoints (0: only when stopped by a signal), "
                              "so that a stopped study resumes")
     parser.add_argument("--dry-run", action="store_true", help="print the commands only")
+    parser.add_argument("--report", action="store_true",
+                        help="run nothing: tabulate and plot the runs as far as they have got")
     parser.add_argument("--smoke", action="store_true",
                         help="a tiny study (60 disks, 3 cycles) for the tests")
     args = parser.parse_args()
@@ -313,13 +414,21 @@ def main():
         plan = [r for v in values for r in run_settings(args, v)]
         packings = {}
         for _, particles, seed, _, _ in plan:
-            if (particles, seed) not in packings:
+            if (particles, seed) not in packings and not args.report:
                 packings[particles, seed] = prepare_packing(args, particles, seed)
-        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            futures = [pool.submit(run_one, args, particles, seed, run_name, flags,
-                                   packings[particles, seed])
-                       for _, particles, seed, run_name, flags in plan]
-            done = [f.result() for f in futures]
+        if args.report:
+            found = [(r, longer_run(args, r[1], r[2], r[3]) or run_directory(args, r[1], r[2], r[3]))
+                     for r in plan]
+            plan = [r for r, d in found if started(d)]
+            done = [(d, "reported") for _, d in found if started(d)]
+            if not plan:
+                raise StudyError("--report: no run of the study has a cycles.csv yet")
+        else:
+            with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+                futures = [pool.submit(run_one, args, particles, seed, run_name, flags,
+                                       packings[particles, seed])
+                           for _, particles, seed, run_name, flags in plan]
+                done = [f.result() for f in futures]
         if args.dry_run:
             return 0
         os.makedirs(args.output, exist_ok=True)
@@ -327,14 +436,16 @@ def main():
         with open(table, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=COLUMNS)
             w.writeheader()
-            for (setting, _, _, _, _), (directory, _) in zip(plan, done):
-                w.writerow({"setting": setting, **measures(directory)})
+            for (setting, particles, seed, _, _), (directory, _) in zip(plan, done):
+                w.writerow({"setting": setting, **measures(directory, args, seed, particles)})
         plot(os.path.join(args.output, f"{name}.png"), args.factor,
              [(setting, seed, directory)
-              for (setting, _, seed, _, _), (directory, _) in zip(plan, done)])
-        counts = {h: sum(1 for _, how in done if how == h) for h in ("ran", "resumed", "reused")}
-        print(f"{name}: {counts['ran']} run, {counts['resumed']} resumed, {counts['reused']} "
-              f"reused; {table}, {os.path.join(args.output, name + '.png')}")
+              for (setting, _, seed, _, _), (directory, _) in zip(plan, done)], args.cycles)
+        counts = {h: sum(1 for _, how in done if how == h)
+                  for h in ("ran", "resumed", "reused", "reported")}
+        what = (f"{counts['reported']} reported" if args.report else
+                f"{counts['ran']} run, {counts['resumed']} resumed, {counts['reused']} reused")
+        print(f"{name}: {what}; {table}, {os.path.join(args.output, name + '.png')}")
     except StudyError as e:
         print(f"figure3.py: {e}", file=sys.stderr)
         return 1
