@@ -2,12 +2,14 @@
 # The seed scene with Coulomb friction on a given packing, granum against LAMMPS, interleaved:
 #
 #   benchmarks/lammps_dynamics/friction.sh PACKING.csv [--mu MU] [--steps S] [--repeats R]
-#                                          [--build-dir DIR] [--work DIR]
+#                                          [--contacts peculiar|full] [--build-dir DIR] [--work DIR]
 #
 # LAMMPS runs shear.in with law=friction (pair granular, hooke + tangential linear_history with
 # k_t = 2/7 k_n, gamma_t = gamma_n, fix nve/sphere disc) and granum runs cyclic_pure_shear
 # --friction MU (the same law, one thread), each S steps of one pure-shear cycle at Δt = 1.3e-5 s on
-# the same packing. Prints, per code, the contact stress (sigma_xx, sigma_yy, compression positive)
+# the same packing. LAMMPS's fix deform remap x moves the positions but not the velocities, so its
+# contacts see the peculiar relative velocity only: granum runs with --dashpot-velocity peculiar to
+# match (--contacts full: granum's default, the affine field included). Prints, per code, the contact stress (sigma_xx, sigma_yy, compression positive)
 # at the start and after S/2 steps (the cycle's peak strain), the loop time and the whole process's
 # wall time, then the medians of the times and granum's speed ratio.
 set -euo pipefail
@@ -18,12 +20,13 @@ die() { echo "friction.sh: $*" >&2; exit 1; }
 packing="$(cd "$(dirname "$1")" && pwd)/$(basename "$1")"
 shift
 [[ -s "$packing" ]] || die "no packing file $packing"
-mu=0.5 steps=10000 repeats=3 build="$root/build" work=""
+mu=0.5 steps=10000 repeats=3 build="$root/build" work="" contacts=peculiar
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --mu) mu="${2:?}"; shift 2 ;;
     --steps) steps="${2:?}"; shift 2 ;;
     --repeats) repeats="${2:?}"; shift 2 ;;
+    --contacts) contacts="${2:?}"; shift 2 ;;
     --build-dir) build="${2:?}"; shift 2 ;;
     --work) work="${2:?}"; shift 2 ;;
     *) die "unknown argument '$1'" ;;
@@ -70,7 +73,8 @@ PY
   out="$work/granum_$rep"
   start=$(now)
   "$work/bin/cyclic_pure_shear" --input "$packing" --cycles 1 --steps-per-cycle "$steps" \
-    --samples-per-cycle 4 --dt 1.3e-5 --friction "$mu" --no-plots --quiet --output "$out"
+    --samples-per-cycle 4 --dt 1.3e-5 --friction "$mu" --dashpot-velocity "$contacts" --no-plots \
+    --quiet --output "$out"
   wall=$(awk -v a="$start" -v b="$(now)" 'BEGIN {printf "%.3f", b - a}')
   python3 - "$out" "$steps" "$wall" "$rep" >>"$results" <<'PY'
 import csv, json, sys

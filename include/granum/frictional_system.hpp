@@ -440,7 +440,7 @@ class frictional_system {
         normal,
         contact::relative_contact_velocity<scalar_type, dimension>(w, vector_type::Zero(), omega_i,
                                                                    omega_j, normal, arm_i, arm_j),
-        fn, dt, std::sqrt(effective_radius * overlap)};
+        fn, dt, contact_radius(effective_radius, overlap)};
     const vector_type previous = state.tangential;
     const double stored = double(tangential_.energy(state.history));
     const auto t = tangential_.update(state.history, tc);
@@ -451,6 +451,15 @@ class frictional_system {
                             (double(tangential_.energy(state.history)) - stored);
     return {vector_type(fn * normal + t.force), t.force, double(elastic),
             double(fn - elastic) * double(overlap_rate), friction};
+  }
+
+  /// a = sqrt(R* δ) for a law whose stiffness depends on it (Mindlin's), else 0 (unused).
+  scalar_type contact_radius(scalar_type effective_radius, scalar_type overlap) const noexcept {
+    if constexpr (requires { tangential_.stiffness(scalar_type(1)); }) {
+      return std::sqrt(effective_radius * overlap);
+    } else {
+      return scalar_type(0);
+    }
   }
 
   /// A contact that opened: its spring's energy counts as dissipated, and it starts afresh.
