@@ -53,6 +53,7 @@ struct config {
   // friction (--friction): μ < 0 is a frictionless run; k_t = ratio k_n, γ_t = ratio γ_n
   double friction = -1, tangential_stiffness_ratio = 2.0 / 7.0, tangential_damping_ratio = 1.0;
   std::string drive = "affine", friction_frame = "affine", dashpot = "full";
+  std::string third_axis = "fixed";  // 3D pure shear: L_z fixed, or sharing L_y's compensation
   io::parameter_list flags;  // every flag's value but --restart's, for the checkpoint
   bool moduli = false, quiet = false, untracked = false, no_plots = false;
   bool statics() const { return solver != "verlet"; }
@@ -76,6 +77,9 @@ config parse(int argc, char** argv) {
   cl.number("--amplitude", c.amplitude,
             "wall-law amplitude g; one-sided peak gamma = 2 ln(1 + 2g)");
   cl.choice("--profile", c.profile, {"one-sided", "symmetric", "ramp"}, "wall-law profile");
+  cl.choice("--third-axis", c.third_axis, {"fixed", "shares"},
+            "3D pure shear: L_z fixed (plane strain, gamma = 2 ln lambda) or sharing the "
+            "compensation with L_y (L_y, L_z ~ lambda^-1/2, gamma = 1.5 ln lambda)");
   cl.integer("--steps-per-cycle", c.steps_per_cycle,
              "time steps per cycle, a multiple of --samples-per-cycle", 1, many * many,
              "from --inertial-number");
@@ -175,6 +179,7 @@ config parse(int argc, char** argv) {
       {c.profile == "ramp" && c.cycles != 1, "--profile ramp runs once: --cycles must be 1"},
       {!(c.amplitude > 0 && c.amplitude < 0.5), "--amplitude must be in (0, 0.5)"},
       {spc && inertial, "give --steps-per-cycle or --inertial-number, not both"},
+      {cl.given("--third-axis") && c.dimension != 3, "--third-axis applies to --dimension 3"},
       {spc && c.steps_per_cycle % c.samples_per_cycle != 0,
        "--steps-per-cycle " + std::to_string(c.steps_per_cycle) +
            " is not a multiple of --samples-per-cycle " + std::to_string(c.samples_per_cycle)},
@@ -390,6 +395,9 @@ int run(const config& c) {
     for (auto& w : packed.warnings) warnings.push_back("preparation: " + w);
   }
   const auto profile = boundary::stretch_profile_named(c.profile);
+  // γ = ε_yy − ε_xx = 2 ln λ with L_z fixed (and in 2D), 1.5 ln λ when L_z shares the compensation
+  const auto third = c.third_axis == "shares" ? boundary::third_axis::shares : boundary::third_axis::fixed;
+  const double gamma_factor = third == boundary::third_axis::shares ? 0.75 : 1.0;
   if (!saved) {
     const double m = o.density * ball_volume<D>(double(p.min_radius()));
     if (dt <= 0) dt = contact::recommended_time_step(k, gamma_n, contact::reduced_mass(m, m));
@@ -400,7 +408,7 @@ int run(const config& c) {
     p0 = packing_pressure(law, lengths, p);
     if (steps_per_cycle == 0) {
       steps_per_cycle = steps_per_cycle_for(
-          cycle_time_for_inertial_number(boundary::peak_rate_factor(profile, c.amplitude),
+          cycle_time_for_inertial_number(gamma_factor * boundary::peak_rate_factor(profile, c.amplitude),
                                          mean_diameter, p0, o.density, c.inertial_number),
           dt, c.samples_per_cycle);
     }
@@ -429,7 +437,7 @@ int run(const config& c) {
     }
   };
   auto sys = make_system(
-      box_type(shear(lengths, boundary::make_stretch(profile, c.amplitude, cycle_time))));
+      box_type(shear(lengths, boundary::make_stretch(profile, c.amplitude, cycle_time), third)));
   run_state state;
   if constexpr (!Frictional) {
     if (saved) io::restore_system(*saved, sys, p), state = load_run_state(*saved);
@@ -522,7 +530,8 @@ int run(const config& c) {
             {"cycles", c.cycles},
             {"amplitude", c.amplitude},
             {"profile", c.profile},
-            {"peak_gamma", boundary::peak_shear_strain(profile, c.amplitude)}};
+            {"third_axis", D == 3 ? io::json(c.third_axis) : io::json("none")},
+            {"peak_gamma", gamma_factor * boundary::peak_shear_strain(profile, c.amplitude)}};
   params[c.statics() ? "strain_steps_per_cycle" : "steps_per_cycle"] = steps_per_cycle;
   if (c.statics())
     params.update({{"tolerance", c.tolerance},

@@ -224,6 +224,23 @@ def main():
         check(f.readline().strip() == HEADER_3D, "3D trace.csv header")
     check(os.path.isfile(os.path.join(out3, "snapshots.pvd")), "VTK collection written")
 
+    # 3D true pure shear: L_y and L_z share the compensation, gamma = 1.5 ln(lambda)
+    shares = os.path.join(scratch, "run3d_shares")
+    r = run(program, "--dimension", "3", "--particles", "150", "--cycles", "1", "--samples-per-cycle",
+            "20", "--third-axis", "shares", "--output", shares, "--quiet", "--no-plots", "--threads", "1")
+    check(r.returncode == 0, f"3D --third-axis shares exits 0 ({r.stderr.strip()[-200:]})")
+    t = rows(os.path.join(shares, "trace.csv"))
+    mid = t[len(t) // 2]  # the peak of the one-sided cycle
+    lam = float(mid["Lx"]) / float(t[0]["Lx"])
+    check(math.isclose(float(mid["Ly"]) / float(t[0]["Ly"]), lam ** -0.5, rel_tol=1e-12) and
+          math.isclose(float(mid["Lz"]) / float(t[0]["Lz"]), lam ** -0.5, rel_tol=1e-12) and
+          math.isclose(float(mid["gamma"]), 1.5 * math.log(lam), rel_tol=1e-9),
+          "--third-axis shares: L_y, L_z ~ lambda^-1/2 and gamma = 1.5 ln lambda")
+    summary = json.load(open(os.path.join(shares, "summary.json")))
+    check(summary["parameters"]["third_axis"] == "shares" and
+          math.isclose(summary["parameters"]["peak_gamma"], 1.5 * math.log(1 + 2 * 0.001), rel_tol=1e-12),
+          "--third-axis shares: summary.json has it and its peak gamma")
+
     # frictional runs, 2D and 3D: the tangential law's dissipation is booked and the balance closes
     for dim in ("2", "3"):
         fr = os.path.join(scratch, "friction" + dim)
@@ -308,6 +325,7 @@ def main():
                          (["--solver", "newton"], "--solver"),
                          (["--solver", "cg", "--precision", "float"], "double"),
                          (["--friction", "-0.1"], "--friction"),
+                         (["--third-axis", "shares"], "--third-axis"),
                          (["--friction", "0.5", "--solver", "fire"], "--friction"),
                          # hostile values: malformed, non-finite, out of range, empty
                          (["--amplitude", "1e"], "--amplitude"), (["--phi", "abc"], "--phi"),
