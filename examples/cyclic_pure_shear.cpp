@@ -424,9 +424,9 @@ int run(const config& c) {
 
   // 3. the run, with its observers; the checkpoint writer last
   trace_recorder<D> trace(out, {.mean_diameter = mean_diameter,
-                               .density = o.density,
-                               .inertial_target = c.inertial_number,
-                               .energy_ratio_limit = quasi_static_energy_ratio});
+                                .density = o.density,
+                                .inertial_target = c.inertial_number,
+                                .energy_ratio_limit = quasi_static_energy_ratio});
   cycle_recorder cycles(out);
   energy_balance balance;
   vtk_series<D> vtk(c.output, c.vtk_every);
@@ -510,16 +510,17 @@ int run(const config& c) {
     const auto tracked = [&](double v) {
       return c.untracked ? io::json("not tracked (--no-energy-tracking)") : io::json(v);
     };
-    summary.update({{"max_inertial_number", trace.max_inertial_number},
-                    {"max_ekin_over_epot", trace.max_energy_ratio},
-                    {"quasi_static",
-                     {{"met", trace.quasi_static()},
-                      {"criterion", granum::detail::concat(
-                                        "E_kin/E_pot < ", quasi_static_energy_ratio,
-                                        " at every sample after the first 1 % of the first cycle")}}},
-                    {"energy_tracked", !c.untracked},
-                    {"energy_balance_error", tracked(balance.relative_error())},
-                    {"energy_balance_error_joule", tracked(balance.error)}});
+    summary.update(
+        {{"max_inertial_number", trace.max_inertial_number},
+         {"max_ekin_over_epot", trace.max_energy_ratio},
+         {"quasi_static",
+          {{"met", trace.quasi_static()},
+           {"criterion",
+            granum::detail::concat("E_kin/E_pot < ", quasi_static_energy_ratio,
+                                   " at every sample after the first 1 % of the first cycle")}}},
+         {"energy_tracked", !c.untracked},
+         {"energy_balance_error", tracked(balance.relative_error())},
+         {"energy_balance_error_joule", tracked(balance.error)}});
   }
   summary["neighbor_list_builds"] = sys.search().rebuild_count();
   summary["warnings"] = warnings;

@@ -97,8 +97,9 @@ class trace_recorder {
         inertial_exceeded = true;
         inertial_exceeded_at = info.step;
       }
-      const bool grace = info.steps_per_cycle > 0 && info.step < info.steps_per_cycle &&
-                         double(info.step) < options_.energy_ratio_grace * double(info.steps_per_cycle);
+      const bool grace =
+          info.steps_per_cycle > 0 && info.step < info.steps_per_cycle &&
+          double(info.step) < options_.energy_ratio_grace * double(info.steps_per_cycle);
       if (!grace && e.ratio > max_energy_ratio) {
         max_energy_ratio = e.ratio;
         max_energy_ratio_at = info.step;
@@ -127,18 +128,19 @@ class trace_recorder {
   /// it was, and the inertial number against the target the run was set up for.
   std::string quasi_static_warning() const {
     if (quasi_static()) return {};
-    std::string inertial = granum::detail::concat("the inertial number reached ",
-                                                  max_inertial_number);
+    std::string inertial =
+        granum::detail::concat("the inertial number reached ", max_inertial_number);
     if (std::isfinite(options_.inertial_target))
       inertial += granum::detail::concat(
           " against the target ", options_.inertial_target,
-          inertial_exceeded ? granum::detail::concat(" (above it from step ", inertial_exceeded_at, ")")
-                            : std::string(" (never above it)"));
+          inertial_exceeded
+              ? granum::detail::concat(" (above it from step ", inertial_exceeded_at, ")")
+              : std::string(" (never above it)"));
     return granum::detail::concat(
         "not quasi-static: E_kin/E_pot reached ", max_energy_ratio, " at step ",
-        max_energy_ratio_at, ", above the limit ", options_.energy_ratio_limit, " (checked after the first ",
-        100 * options_.energy_ratio_grace, " % of the first cycle); ", inertial,
-        "; a slower shear (a lower inertial number or more steps per cycle) meets it");
+        max_energy_ratio_at, ", above the limit ", options_.energy_ratio_limit,
+        " (checked after the first ", 100 * options_.energy_ratio_grace, " % of the first cycle); ",
+        inertial, "; a slower shear (a lower inertial number or more steps per cycle) lowers it");
   }
 
   // accumulated over the run
