@@ -169,6 +169,55 @@ TEST_CASE_TEMPLATE("a spinning or sliding particle on a frictional wall ends rol
   }
 }
 
+TEST_CASE_TEMPLATE("a belt wall drags a resting particle at μg until it moves with it; half the "
+                   "wall's work is dissipated",
+                   T, std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
+  constexpr int D = T::value;
+  using system = typename wall_scene<D>::system;
+  const double belt = 0.5;  // the wall's surface speed [m/s]; μ g = 0.5 m/s²: sticks at t = 1 s
+  system sys(contact::linear_spring_dashpot<double>(kn, gamma_n),
+             contact::linear_coulomb_friction<double>(kt, gamma_t, mu),
+             boundary::periodic_box<D>(boundary::fixed_shape<D>{vec<double, D>::Constant(40.0)}),
+             {}, {}, boundary::gravity<D>(-vec<double, D>::Unit(1)),
+             {boundary::flat_wall<D>(vec<double, D>::Unit(1), wall_height, 0.0,
+                                     belt * vec<double, D>::Unit(0))});
+  rotating_particles<double, D> p;
+  vec<double, D> x = vec<double, D>::Constant(20.0);
+  x[1] = wall_height + radius - mass / kn;
+  p.add(x, radius, mass);
+  p.lock_rotation(0);  // sliding only
+  sys.prepare(p);
+  // the contact slides from the start, so its spring already holds the dashpot's share
+  // (γ_t |v_t| + μN)/k_t: energy that the run releases into the friction's ledger
+  const auto start = observe::energies(sys, p);
+  const velocity_verlet stepper;
+  double t = 0;
+  auto run_until = [&](double end) {
+    while (t < end - 0.5 * dt) {
+      stepper.do_step(sys, p, t, dt);
+      t += dt;
+    }
+  };
+  run_until(0.5);
+  const double v_half = p.velocities()[0][0];
+  run_until(2.0);
+  const double v_end = p.velocities()[0][0];
+  const auto e = observe::energies(sys, p);
+  const auto& ledger = sys.ledger();
+  MESSAGE("D = " << D << ": v(0.5 s) = " << v_half << ", v(2 s) = " << v_end << " m/s; wall work "
+                 << ledger.work_walls << " J, friction " << e.dissipated_friction << " J, dashpot "
+                 << e.dissipated_dashpot << " J, body " << ledger.work_body << " J, kinetic "
+                 << e.kinetic << " J, potential " << start.potential << " -> " << e.potential
+                 << " J, balance " << start.balance << " -> " << e.balance << " J");
+  CHECK(v_half == doctest::Approx(mu * 1.0 * 0.5).epsilon(2e-3));
+  CHECK(v_end == doctest::Approx(belt).epsilon(1e-3));
+  // the wall works μ m g · belt over the sliding time belt/(μ g): m belt², half of it kinetic
+  CHECK(ledger.work_walls == doctest::Approx(mass * belt * belt).epsilon(5e-3));
+  CHECK(std::abs(e.dissipated_friction -
+                 (0.5 * mass * belt * belt + start.potential - e.potential)) < 1e-4 * ledger.work);
+  CHECK(std::abs(e.balance - start.balance) < 1e-4 * ledger.work);
+}
+
 TEST_CASE("frictional history survives a rebuild, a reorder and a wrap across the boundary") {
   constexpr int D = 2;
   using friction = contact::linear_coulomb_friction<double>;
