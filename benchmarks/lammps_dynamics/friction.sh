@@ -33,24 +33,13 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 [[ "$steps" =~ ^[0-9]+$ && $((steps % 4)) -eq 0 && "$steps" -ge 4 ]] || die "--steps must be a multiple of 4"
-lmp_bin="${LAMMPS:-$(command -v lmp || command -v lmp_serial || true)}"
-[[ -x "$lmp_bin" ]] || die "LAMMPS not found (Debian: apt-get install lammps), or set LAMMPS=/path/to/lmp"
-for tool in cyclic_pure_shear convert_packing; do
-  [[ -x "$build/examples/$tool" ]] || die "$build/examples/$tool is not built"
-done
-[[ -z "$work" ]] && work="$(mktemp -d /tmp/granum_friction.XXXXXX)"
-mkdir -p "$work/bin"
-cp "$build/examples/cyclic_pure_shear" "$work/bin/"
-"$build/examples/convert_packing" "$packing" "$work/packing.data" >/dev/null
-results="$work/results.tsv"
-: >"$results"
-now() { date +%s.%N; }
+source "$here/common.sh"
+prepare_packing_run friction
 for rep in $(seq 1 "$repeats"); do
   log="$work/lammps_$rep.log"
-  start=$(now)
-  "$lmp_bin" -in "$here/shear.in" -var data "$work/packing.data" -var steps "$steps" -var law friction \
-    -var mu "$mu" -log "$log" -screen none -nocite
-  wall=$(awk -v a="$start" -v b="$(now)" 'BEGIN {printf "%.3f", b - a}')
+  timed "$log.wall" "$lmp_bin" -in "$here/shear.in" -var data "$work/packing.data" -var steps "$steps" \
+    -var law friction -var mu "$mu" -log "$log" -screen none -nocite
+  wall=$(cat "$log.wall")
   # thermo rows every S/4 steps: step lx ly area pe ke pxx pyy
   python3 - "$log" "$steps" "$wall" "$rep" >>"$results" <<'PY'
 import sys
@@ -71,11 +60,10 @@ s0, s1 = rows[0], rows[steps // 2]
 print(f"lammps\t{rep}\t{loop}\t{wall}\t{s0[0]}\t{s0[1]}\t{s1[0]}\t{s1[1]}")
 PY
   out="$work/granum_$rep"
-  start=$(now)
-  "$work/bin/cyclic_pure_shear" --input "$packing" --cycles 1 --steps-per-cycle "$steps" \
+  timed "$out.wall" "$work/bin/cyclic_pure_shear" --input "$packing" --cycles 1 --steps-per-cycle "$steps" \
     --samples-per-cycle 4 --dt 1.3e-5 --friction "$mu" --dashpot-velocity "$contacts" --no-plots \
     --quiet --output "$out"
-  wall=$(awk -v a="$start" -v b="$(now)" 'BEGIN {printf "%.3f", b - a}')
+  wall=$(cat "$out.wall")
   python3 - "$out" "$steps" "$wall" "$rep" >>"$results" <<'PY'
 import csv, json, sys
 out, steps, wall, rep = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]

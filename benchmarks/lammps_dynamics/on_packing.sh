@@ -31,25 +31,8 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 [[ "$steps" =~ ^[0-9]+$ && $((steps % 2)) -eq 0 && "$steps" -ge 2 ]] || die "--steps must be an even integer >= 2"
-lmp_bin="${LAMMPS:-$(command -v lmp || command -v lmp_serial || true)}"
-[[ -x "$lmp_bin" ]] || die "LAMMPS not found (Debian: apt-get install lammps), or set LAMMPS=/path/to/lmp"
-for tool in cyclic_pure_shear convert_packing; do
-  [[ -x "$build/examples/$tool" ]] || die "$build/examples/$tool is not built"
-done
-[[ -z "$work" ]] && work="$(mktemp -d /tmp/granum_on_packing.XXXXXX)"
-mkdir -p "$work/bin"
-cp "$build/examples/cyclic_pure_shear" "$work/bin/"
-"$build/examples/convert_packing" "$packing" "$work/packing.data" >/dev/null
-results="$work/results.tsv"
-: >"$results"
-timed() {  # out_file command... : wall seconds of the whole process into out_file
-  local out=$1 start end
-  shift
-  start=$(date +%s.%N)
-  "$@"
-  end=$(date +%s.%N)
-  awk -v a="$start" -v b="$end" 'BEGIN {printf "%.3f\n", b - a}' >"$out"
-}
+source "$here/common.sh"
+prepare_packing_run on_packing
 granum_run() {  # label binary threads repeat
   local out="$work/$1_$4"
   timed "$out.wall" "$2" --input "$packing" --cycles 1 --steps-per-cycle "$steps" --samples-per-cycle 2 \

@@ -210,12 +210,7 @@ class frictional_system {
 
   /// Moves the box to t (remapping positions under the affine drive) and updates the list.
   void advance_to(double t, particles_type& p) {
-    const vec<double, dimension> ratio = box_.move_to(t);
-    if (!(search_.interaction_range() < 0.5 * box_.lengths().minCoeff()))
-      throw run_error(detail::concat(
-          "minimum image became invalid at t = ", t, " s: the box length ",
-          box_.lengths().minCoeff(), " m fell to twice the neighbour range ",
-          search_.interaction_range(), " m or less"));
+    const vec<double, dimension> ratio = detail::move_box_checked(box_, search_, t);
     if constexpr (remaps_positions) {
       for (auto& x : p.positions()) x = x.cwiseProduct(ratio);
     }
@@ -328,10 +323,7 @@ class frictional_system {
   }
 
   vec<double, dimension> peculiar_velocity(const particles_type& p, std::size_t i) const noexcept {
-    vec<double, dimension> v = p.velocities()[i].template cast<double>();
-    if constexpr (!remaps_positions)
-      v -= box_.strain_rate().cwiseProduct(box_.wrap(p.positions()[i]));
-    return v;
+    return detail::peculiar_velocity(box_, p, i);
   }
 
   /// E_kin = Σ ½ m v'² + ½ I ω².

@@ -172,6 +172,31 @@ void describe_contact(View& c, const Law& law, std::uint32_t i, std::uint32_t j,
   if constexpr (HessianContactLaw<Law>) c.stiffness = double(law.stiffness(nc));
 }
 
+/// Moves the box to t and checks that the minimum image still holds for the search's range;
+/// returns the map of the positions (box.move_to's).
+template <class Box, class Search>
+vec<double, Box::dimension> move_box_checked(Box& box, const Search& search, double t) {
+  const vec<double, Box::dimension> ratio = box.move_to(t);
+  if (!(search.interaction_range() < 0.5 * box.lengths().minCoeff())) {
+    throw run_error(concat(
+        "minimum image became invalid at t = ", t, " s: the box length ", box.lengths().minCoeff(),
+        " m fell to twice the neighbour range ", search.interaction_range(),
+        " m or less; the deformation is too large for this box"));
+  }
+  return ratio;
+}
+
+/// The velocity of particle i relative to the affine field: the stored one under the affine drive
+/// (stored velocities are peculiar), v − ε̇ ⊙ x under images_only.
+template <class Box, class Particles>
+vec<double, Box::dimension> peculiar_velocity(const Box& box, const Particles& p,
+                                             std::size_t i) noexcept {
+  vec<double, Box::dimension> v = p.velocities()[i].template cast<double>();
+  if constexpr (!Box::drive_type::remaps_positions)
+    v -= box.strain_rate().cwiseProduct(box.wrap(p.positions()[i]));
+  return v;
+}
+
 /// Σ ½ m v'² with sys.peculiar_velocity(p, i).
 template <class System, class Particles>
 double peculiar_kinetic_energy(const System& sys, const Particles& p) noexcept {
@@ -564,10 +589,7 @@ class particle_system {
 
   /// The peculiar velocity of particle i, relative to the affine field.
   vec<double, dimension> peculiar_velocity(const particles_type& p, std::size_t i) const noexcept {
-    vec<double, dimension> v = p.velocities()[i].template cast<double>();
-    if constexpr (!remaps_positions)
-      v -= box_.strain_rate().cwiseProduct(box_.wrap(p.positions()[i]));
-    return v;
+    return detail::peculiar_velocity(box_, p, i);
   }
 
   /// E_kin = Σ ½ m v'², v' the peculiar velocity (SPEC §3).
@@ -618,15 +640,7 @@ class particle_system {
   }
 
   /// Moves the box to t (ratio_ = the positions' map) and checks that the minimum image holds.
-  void move_box(double t) {
-    ratio_ = box_.move_to(t);
-    if (!(search_.interaction_range() < 0.5 * box_.lengths().minCoeff())) {
-      throw run_error(detail::concat(
-          "minimum image became invalid at t = ", t, " s: the box length ",
-          box_.lengths().minCoeff(), " m fell to twice the neighbour range ",
-          search_.interaction_range(), " m or less; the deformation is too large for this box"));
-    }
-  }
+  void move_box(double t) { ratio_ = detail::move_box_checked(box_, search_, t); }
 
   damping::reference_frame friction_frame() const noexcept {
     if constexpr (Damping::enabled) {
