@@ -143,7 +143,8 @@ config parse(int argc, char** argv) {
             "static solvers: max particle force <= tolerance x mean contact force");
   cl.number("--friction", c.friction,
             "Coulomb friction coefficient mu: a frictional run (tangential spring-dashpot with "
-            "history, particles that turn; dynamics, one thread, double)",
+            "history, particles that turn; one thread, double; dynamics, or quasi-static "
+            "steps with --solver fire2)",
             "none: frictionless");
   cl.number("--tangential-stiffness-ratio", c.tangential_stiffness_ratio,
             "--friction: k_t / k_n");
@@ -195,8 +196,13 @@ config parse(int argc, char** argv) {
       {c.statics() && c.precision == "float",
        "the static solvers run in double: drop --precision float"},
       {cl.given("--friction") && c.friction < 0, "--friction must be non-negative"},
-      {c.frictional() && c.statics(),
-       "--friction runs the dynamics: the static solvers take no tangential history"},
+      {c.frictional() && c.statics() && c.solver != "fire2",
+       "--friction with a static solver takes --solver fire2: FIRE relaxes forces and torques "
+       "with the tangential history held through each strain step; the other solvers need an "
+       "energy, which friction has not"},
+      {c.frictional() && c.warm_start == "on",
+       "--friction starts each strain step cold: drop --warm-start on (a warm start moves the "
+       "particles outside the step's held history)"},
       {c.frictional() && c.precision == "float", "--friction runs in double: drop --precision float"},
       {c.frictional() && (!c.restart.empty() || c.checkpoint_every > 0),
        "--friction runs are not checkpointed: drop --restart and --checkpoint-every"},
@@ -442,11 +448,17 @@ int run(const config& c) {
   if constexpr (!Frictional) {
     if (saved) io::restore_system(*saved, sys, p), state = load_run_state(*saved);
   }
+  // a frictional system is relaxed by FIRE 2.0 alone (forces and torques; parse() checks it)
   const auto quasi_static_protocol = [&] {
-    return quasi_static<minimize::any_minimizer>{
-        steps_per_cycle,
-        minimize::make_minimizer(c.solver, minimize::preconditioner_named(c.preconditioner)),
-        convergence::relative(c.tolerance), false, c.warm_start == "on"};
+    if constexpr (Frictional) {
+      return quasi_static<minimize::fire2>{steps_per_cycle, minimize::fire2{},
+                                           convergence::relative(c.tolerance)};
+    } else {
+      return quasi_static<minimize::any_minimizer>{
+          steps_per_cycle,
+          minimize::make_minimizer(c.solver, minimize::preconditioner_named(c.preconditioner)),
+          convergence::relative(c.tolerance), false, c.warm_start == "on"};
+    }
   };
 
   // what the shear will cost, timed on copies before anything is written
@@ -455,12 +467,8 @@ int run(const config& c) {
     const std::size_t total = granum::detail::total_steps(steps_per_cycle, c.cycles),
                       left = total - std::min(total, saved ? state.step : 0);
     cost_estimate e;
-    if constexpr (Frictional) {
-      e = time_dynamics(trial, p, dt, left);
-    } else {
-      e = c.statics() ? time_statics(trial, p, quasi_static_protocol(), left + !saved)
-                      : time_dynamics(trial, p, dt, left);
-    }
+    e = c.statics() ? time_statics(trial, p, quasi_static_protocol(), left + !saved)
+                    : time_dynamics(trial, p, dt, left);
     summary["cost_estimate"] = e.description(c.statics(), p.size());
     if (!c.quiet) std::cerr << e.text(c.statics(), p.size()) << '\n';
   }
@@ -505,7 +513,7 @@ int run(const config& c) {
   if (!c.statics()) {
     result = run_cycles(dynamics<>{dt, steps_per_cycle, c.samples_per_cycle}, sys, p, c.cycles,
                         state, trace, cycles, balance, vtk, contacts, progress, writer);
-  } else if constexpr (!Frictional) {
+  } else {
     solver_costs costs(out);
     const auto aqs = quasi_static_protocol();
     result = run_cycles(aqs, sys, p, c.cycles, state, costs, trace, cycles, vtk, contacts, progress,

@@ -7,6 +7,7 @@ add_executable(granum_minimize_tests
   minimize/test_3d.cpp
   minimize/test_aqs_restart.cpp
   minimize/test_preconditioner.cpp
+  minimize/test_friction_statics.cpp
 )
 target_link_libraries(granum_minimize_tests PRIVATE granum::granum doctest::doctest granum_warnings)
 add_test(NAME granum_minimize_tests COMMAND granum_minimize_tests)

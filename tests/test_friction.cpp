@@ -35,6 +35,16 @@ static_assert(!has_tangential_force<contact_view<2>> && has_tangential_force<fri
 constexpr double radius = 1, mass = 1, kn = 1e5, gamma_n = 200, kt = 2e4, gamma_t = 20, mu = 0.5;
 constexpr double dt = 1e-4, wall_height = 5;
 
+/// Velocity Verlet steps of dt from t until end.
+template <class System, class Particles>
+void run_verlet_until(System& sys, Particles& p, double& t, double end) {
+  const velocity_verlet stepper;
+  while (t < end - 0.5 * dt) {
+    stepper.do_step(sys, p, t, dt);
+    t += dt;
+  }
+}
+
 template <int D>
 struct wall_scene {
   using law = contact::linear_spring_dashpot<double>;
@@ -60,13 +70,7 @@ struct wall_scene {
     sys.prepare(p);
   }
   static vec<double, D> unit(int a) { return vec<double, D>::Unit(a); }
-  void run_until(double end) {
-    const velocity_verlet stepper;
-    while (t < end - 0.5 * dt) {
-      stepper.do_step(sys, p, t, dt);
-      t += dt;
-    }
-  }
+  void run_until(double end) { run_verlet_until(sys, p, t, end); }
   double vx() const { return p.velocities()[0][0]; }
   /// The velocity of the contact point's material along x: v_x + (ω × (−a ŷ))_x = v_x + ω_z a.
   double contact_point_vx() const {
@@ -169,6 +173,93 @@ TEST_CASE_TEMPLATE("a spinning or sliding particle on a frictional wall ends rol
   }
 }
 
+TEST_CASE_TEMPLATE("an oblique impact that slides throughout: the tangential impulse is μ times "
+                   "the normal one, and the spin follows from it",
+                   T, std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
+  constexpr int D = T::value;
+  // An elastic normal law (γ_n = 0: f_n ≥ 0, restitution 1, J_n = 2 m v_n). While the contact
+  // point slides throughout, |J_t| = μ J_n: the centre's tangential velocity falls by 2 μ v_n and
+  // ω changes by −J_t r/I; it slides throughout while v_t > 2 μ v_n (1 + 1/κ) (Brach; Maw et al.).
+  using law = contact::linear_spring_dashpot<double>;
+  using friction = contact::linear_coulomb_friction<double>;
+  using box = boundary::periodic_box<D>;
+  const double vn = 0.1, vt = 1.0, mu_impact = 0.3;
+  REQUIRE(vt > 2 * mu_impact * vn * (1 + 1 / kappa<D>));
+  frictional_system sys(law(kn, 0.0), friction(kt, gamma_t, mu_impact),
+                        box(boundary::fixed_shape<D>{vec<double, D>::Constant(40.0)}),
+                        neighbor::verlet_list<D>{}, damping::no_background_friction{},
+                        boundary::no_body_force{}, {boundary::flat_wall<D>(vec<double, D>::Unit(1), wall_height)});
+  rotating_particles<double, D> p;
+  vec<double, D> x = vec<double, D>::Constant(20.0), v = vec<double, D>::Zero();
+  x[1] = wall_height + radius + 1e-3;
+  v[0] = vt;
+  v[1] = -vn;
+  p.add(x, radius, mass, v);
+  sys.prepare(p);
+  const velocity_verlet stepper;
+  double t = 0;
+  bool touched = false;
+  for (int step = 0; step < 100000; ++step) {
+    stepper.do_step(sys, p, t, dt);
+    t += dt;
+    const double gap = p.positions()[0][1] - wall_height - radius;
+    touched |= gap < 0;
+    if (touched && gap > 1e-3) break;
+  }
+  REQUIRE(touched);
+  double omega = 0;  // about z
+  if constexpr (D == 2) {
+    omega = p.angular_velocities()[0];
+  } else {
+    omega = p.angular_velocities()[0][2];
+  }
+  const double expected_vt = vt - 2 * mu_impact * vn;
+  const double expected_omega = -2 * mu_impact * mass * vn * radius / (kappa<D> * mass * radius * radius);  // −J_t r/I
+  MESSAGE("D = " << D << ": after the impact v = (" << p.velocities()[0][0] << ", "
+                 << p.velocities()[0][1] << ") m/s, ω = " << omega << " rad/s; expected v_t = "
+                 << expected_vt << ", v_n = " << vn << ", ω = " << expected_omega);
+  CHECK(p.velocities()[0][0] == doctest::Approx(expected_vt).epsilon(1e-4));
+  CHECK(p.velocities()[0][1] == doctest::Approx(vn).epsilon(1e-4));
+  CHECK(omega == doctest::Approx(expected_omega).epsilon(1e-3));
+}
+
+TEST_CASE_TEMPLATE("rolling resistance: a ball rolling on a wall decelerates at μ_r g/(1 + κ) and "
+                   "comes to rest",
+                   T, std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
+  constexpr int D = T::value;
+  // Rolling without slipping (v = −ω r) against the resisting torque μ_r r f_n (R* = r at a
+  // wall, f_n = m g): m v̇ = F, I ω̇ = r F + μ_r r m g, v̇ = −ω̇ r give v̇ = −μ_r g/(1 + κ).
+  using law = contact::linear_spring_dashpot<double>;
+  using friction = contact::linear_coulomb_friction<double>;
+  using rolling = contact::rolling_resistance<double>;
+  using box = boundary::periodic_box<D>;
+  const double mu_r = 0.1, v0 = 0.2, g = 1;
+  frictional_system sys(law(kn, gamma_n), friction(kt, gamma_t, mu),
+                        box(boundary::fixed_shape<D>{vec<double, D>::Constant(40.0)}),
+                        neighbor::verlet_list<D>{}, damping::no_background_friction{},
+                        boundary::gravity<D>(-g * vec<double, D>::Unit(1)),
+                        {boundary::flat_wall<D>(vec<double, D>::Unit(1), wall_height)},
+                        dashpot_velocity::full, rolling(kt, gamma_t, mu_r));
+  static_assert(decltype(sys)::resists_rolling);
+  rotating_particles<double, D> p;
+  vec<double, D> x = vec<double, D>::Constant(20.0);
+  x[1] = wall_height + radius - mass * g / kn;
+  p.add(x, radius, mass, v0 * vec<double, D>::Unit(0), spin_about_z<D>(-v0 / radius));
+  sys.prepare(p);
+  double t = 0;
+  auto run_until = [&](double end) { run_verlet_until(sys, p, t, end); };
+  run_until(0.5);
+  const double v1 = p.velocities()[0][0];
+  run_until(1.5);
+  const double a = (p.velocities()[0][0] - v1) / 1.0;
+  const double expected = -mu_r * g / (1 + kappa<D>);
+  run_until(v0 / -expected + 2.0);  // past the stop
+  MESSAGE("D = " << D << ": a = " << a << " m/s² (expected " << expected << "), at t = " << t
+                 << " s v = " << p.velocities()[0][0] << " m/s");
+  CHECK(a == doctest::Approx(expected).epsilon(2e-3));
+  CHECK(std::abs(p.velocities()[0][0]) < 1e-3 * v0);
+}
+
 TEST_CASE_TEMPLATE("a belt wall drags a resting particle at μg until it moves with it; half the "
                    "wall's work is dissipated",
                    T, std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
@@ -190,14 +281,8 @@ TEST_CASE_TEMPLATE("a belt wall drags a resting particle at μg until it moves w
   // the contact slides from the start, so its spring already holds the dashpot's share
   // (γ_t |v_t| + μN)/k_t: energy that the run releases into the friction's ledger
   const auto start = observe::energies(sys, p);
-  const velocity_verlet stepper;
   double t = 0;
-  auto run_until = [&](double end) {
-    while (t < end - 0.5 * dt) {
-      stepper.do_step(sys, p, t, dt);
-      t += dt;
-    }
-  };
+  auto run_until = [&](double end) { run_verlet_until(sys, p, t, end); };
   run_until(0.5);
   const double v_half = p.velocities()[0][0];
   run_until(2.0);

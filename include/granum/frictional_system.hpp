@@ -11,6 +11,9 @@
 //   tangential  f_t = tangential law(history, n, v_c, f_n, Δt)  on i at the contact point
 //   v_c = w − ω_i × (a_i n) − ω_j × (a_j n),  a_i = r_i − δ/2 (the overlap's middle)
 // i receives F = f_n n + f_t and the torque (−a_i n) × f_t, j receives −F and (−a_j n) × f_t.
+// With rolling resistance (the Rolling policy, contact::rolling_resistance; none by default, and
+// then no rolling field exists) a rolling spring on v_r = −R* (ω_i − ω_j) × n adds the torque
+// −R* n × f_r to i and its opposite to j (its power f_r·v_r).
 // A flat wall (boundary/walls.hpp) touches particle i as a pair whose second body is the wall:
 // n the wall's normal, δ = r_i − d, w = v_i − v_wall, lever arm a_i = d (the contact point on the
 // plane); the force on the wall, −Σ F, is kept per wall (wall_forces()).
@@ -39,9 +42,21 @@
 // drops u from w (what LAMMPS does with fix deform remap x): the dashpots and the tangential springs
 // then see the peculiar motion alone, and the box works on the elastic normal forces only.
 //
+// Statics (minimize/frictional_landscape.hpp, FIRE): a minimisation increment holds the committed
+// histories fixed. Its forces are functions of the configuration: with q the particles'
+// displacements u_i and rotations θ_i since the increment began, and the affine displacement of a
+// pair under the box's deformation since then (l ⊙ (1 − 1/λ) under the affine drive, λ the box's
+// length ratio, −m ⊙ L ⊙ (1 − 1/λ) under images_only), each contact's trial spring is the
+// committed one, turned into the current tangent plane, plus the tangential part of the contact
+// points' relative displacement Δ = u_i − u_j + affine − θ_i × (a_i n) − θ_j × (a_j n), bounded by
+// Coulomb with the elastic normal force; no dashpot acts. static_forces() evaluates that;
+// commit_static() stores the trial springs as the new histories when the increment has converged
+// (a contact that opened forgets its history). The box's deformation since the last commit or
+// dynamic step is recorded by advance_to().
+//
 // The loop is serial and scalar: friction's history makes each pair's step depend on its past,
-// which the vectorised frictionless kernel of particle_system does not carry. Minimisers, the
-// Hessian and checkpoints are for frictionless systems (frictional ones are refused at compile
+// which the vectorised frictionless kernel of particle_system does not carry. The Hessian
+// minimisers and checkpoints are for frictionless systems (frictional ones are refused at compile
 // time).
 
 #include <algorithm>
@@ -50,6 +65,8 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <tuple>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -109,7 +126,8 @@ struct frictional_contact_view : contact_view<D> {
 
 template <ContactLaw Law, class Tangential, class Boundary, class Search,
           class Damping = damping::no_background_friction,
-          class Body = boundary::no_body_force>
+          class Body = boundary::no_body_force,
+          class Rolling = contact::no_rolling_resistance>
 requires HistoryFreeContactLaw<Law> && TangentialLaw<Tangential, Boundary::dimension> &&
     std::same_as<typename Law::scalar_type, typename Tangential::scalar_type>
 class frictional_system {
@@ -120,6 +138,7 @@ class frictional_system {
   using search_type = Search;
   using damping_type = Damping;
   using body_type = Body;
+  using rolling_type = Rolling;
   using scalar_type = typename Law::scalar_type;
   static constexpr int dimension = Boundary::dimension;
   using particles_type = rotating_particles<scalar_type, dimension>;
@@ -132,16 +151,34 @@ class frictional_system {
   /// Overlap fraction at which a run counts as diverged (δ/(r_i + r_j), δ/r_i at a wall).
   static constexpr double divergence_overlap = 0.5;
 
-  /// What one contact keeps between steps: the law's history and the last tangential force.
+  static constexpr bool resists_rolling = Rolling::enabled;
+  /// The rolling spring and its last force (contact::rolling_resistance), where the scene has
+  /// one; v_r is the same seen from either particle, so reversing a pair keeps it.
+  struct rolling_state {
+    contact::tangential_spring<scalar_type, dimension> spring{};
+    vector_type force = vector_type::Zero();
+    rolling_state reversed() const { return *this; }
+  };
+  struct no_rolling_state {
+    no_rolling_state reversed() const { return {}; }
+  };
+  using rolling_history_type = std::conditional_t<resists_rolling, rolling_state, no_rolling_state>;
+
+  /// What one contact keeps between steps: the law's history, the last tangential force and,
+  /// with rolling resistance, the rolling spring.
   struct contact_state {
     history_type history{};
     vector_type tangential = vector_type::Zero();
-    contact_state reversed() const { return {history.reversed(), vector_type(-tangential)}; }
+    [[no_unique_address]] rolling_history_type rolling{};
+    contact_state reversed() const {
+      return {history.reversed(), vector_type(-tangential), rolling.reversed()};
+    }
   };
 
   frictional_system(Law law, Tangential tangential, Boundary boundary, Search search = {},
                     Damping damping = {}, Body body = {}, std::vector<wall_type> walls = {},
-                    dashpot_velocity contact_velocity = dashpot_velocity::full)
+                    dashpot_velocity contact_velocity = dashpot_velocity::full,
+                    Rolling rolling = {})
       : law_(std::move(law)),
         tangential_(std::move(tangential)),
         box_(std::move(boundary)),
@@ -149,7 +186,8 @@ class frictional_system {
         damping_(std::move(damping)),
         body_(std::move(body)),
         walls_(std::move(walls)),
-        full_velocity_(!remaps_positions || contact_velocity == dashpot_velocity::full) {
+        full_velocity_(!remaps_positions || contact_velocity == dashpot_velocity::full),
+        rolling_(std::move(rolling)) {
     constexpr bool fixed_box =
         std::same_as<typename Boundary::protocol_type, boundary::fixed_shape<dimension>>;
     if (!walls_.empty() && !fixed_box)
@@ -167,6 +205,7 @@ class frictional_system {
   const Search& search() const noexcept { return search_; }
   const Damping& damping() const noexcept { return damping_; }
   const Body& body_force() const noexcept { return body_; }
+  const Rolling& rolling_resistance() const noexcept { return rolling_; }
   const std::vector<wall_type>& walls() const noexcept { return walls_; }
   /// The force of the particles on each wall at the last evaluation [N].
   const std::vector<vec<double, dimension>>& wall_forces() const noexcept { return wall_forces_; }
@@ -211,6 +250,7 @@ class frictional_system {
   /// Moves the box to t (remapping positions under the affine drive) and updates the list.
   void advance_to(double t, particles_type& p) {
     const vec<double, dimension> ratio = detail::move_box_checked(box_, search_, t);
+    static_ratio_ = static_ratio_.cwiseProduct(ratio);
     if constexpr (remaps_positions) {
       for (auto& x : p.positions()) x = x.cwiseProduct(ratio);
     }
@@ -231,6 +271,80 @@ class frictional_system {
   /// advance by dt, and the friction's dissipation over it is booked by close_step.
   void compute_forces(particles_type& p, double dt) {
     evaluate(p, scalar_type(dt));
+    if (dt > 0) static_ratio_.setOnes();
+  }
+
+  /// Turns the search's spatial reordering of the particles on or off (a minimiser holds vectors
+  /// indexed by particle).
+  void set_reordering(bool on) noexcept { detail::set_search_reordering(search_, on); }
+  bool reordering() const noexcept { return detail::search_reordering(search_); }
+
+  // ---- statics: a minimisation increment with the histories held (see the header) ----
+
+  /// Rotational components per particle: 1 in 2D (about z), 3 in 3D.
+  static constexpr int rotation_components = dimension == 2 ? 1 : 3;
+  /// Rows of a static field: D of translation, then the rotation's components.
+  static constexpr int static_rows = dimension + rotation_components;
+  /// Column k: particle k's displacement and rotation [m, rad] (or force and torque [N, N m]).
+  using static_field = Eigen::Matrix<double, static_rows, Eigen::Dynamic>;
+  /// What one static evaluation saw at its contacts (pairs and walls).
+  struct static_summary {
+    std::size_t contacts = 0;
+    double normal_force_sum = 0;      ///< Σ f_n, elastic
+    double virial = 0;                ///< Σ f_n d
+    double max_relative_overlap = 0;  ///< max δ/(r_i + r_j) (δ/r_i at a wall)
+    std::size_t sliding = 0;          ///< contacts at Coulomb's bound
+  };
+
+  /// The box's length ratio λ since the last committed state or dynamic step.
+  const vec<double, dimension>& static_box_ratio() const noexcept { return static_ratio_; }
+
+  /// Forces and torques of the increment q from the committed state (see the header), into out;
+  /// the histories stay as committed.
+  void static_forces(const particles_type& p, const static_field& q, static_field& out,
+                     static_summary& summary) {
+    static_pass<false>(p, q, out, summary);
+  }
+
+  /// Ends a converged increment q: its trial springs become the histories, p holds its forces
+  /// and torques, and the particles are at rest.
+  void commit_static(particles_type& p, const static_field& q) {
+    static_field out;
+    static_summary summary;
+    static_pass<true>(p, q, out, summary);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      for (int a = 0; a < dimension; ++a) p.forces()[i][a] = scalar_type(out(a, Eigen::Index(i)));
+      if constexpr (dimension == 2) {
+        p.torques()[i] = scalar_type(out(2, Eigen::Index(i)));
+        p.angular_velocities()[i] = scalar_type(0);
+      } else {
+        for (int a = 0; a < 3; ++a) {
+          p.torques()[i][a] = scalar_type(out(3 + a, Eigen::Index(i)));
+          p.angular_velocities()[i][a] = scalar_type(0);
+        }
+      }
+      p.velocities()[i].setZero();
+    }
+    static_ratio_.setOnes();
+  }
+
+  /// The largest stiffness of the current contacts that a static solver's pseudo-dynamics must
+  /// resolve: the normal law's (its φ'' or secant f/δ), μ times it (a sliding contact's force
+  /// along the overlap) and the tangential spring's with the rotation of the contact's particles,
+  /// k_t (1 + r²m/I).
+  double max_contact_stiffness(const particles_type& p) const {
+    double kmax = 0;
+    for_each_contact(p, [&](const auto& c) {
+      const double ri = double(p.radii()[c.i]), rj = double(p.radii()[c.j]);
+      kmax = std::max(kmax, static_stiffness(c.overlap, ri, rj, ri * rj / (ri + rj)));
+    });
+    for (const auto& wall : walls_)
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const double r = double(p.radii()[i]);
+        const double overlap = r - wall.distance(p.positions()[i], box_.time());
+        if (overlap > 0) kmax = std::max(kmax, static_stiffness(overlap, r, r, r));
+      }
+    return kmax;
   }
 
   /// Adds the flows of the step just taken to the ledger (trapezoid rule for the powers).
@@ -280,6 +394,19 @@ class frictional_system {
             " s of the tangential spring (k_t = ", kt, " N/m with translation and rotation of the "
             "lightest particle, m = ", mass, " kg); take a smaller step or a softer k_t"));
     }
+    if constexpr (resists_rolling) {
+      // the rolling spring on two turning particles: ω_r² = k_r R*² (1/I_i + 1/I_j) ≤ 2 k_r/(κ m)
+      double mass = std::numeric_limits<double>::infinity();
+      for (auto m : p.masses()) mass = std::min(mass, double(m));
+      const double kr = double(rolling_.stiffness());
+      const double limit = contact::stability_limit(kr, double(rolling_.damping()),
+                                                    0.5 * inertia_factor<dimension>() * mass);
+      if (!(dt < limit))
+        throw invalid_input(detail::concat(
+            "time step ", dt, " s is at or above the stability limit ", limit,
+            " s of the rolling spring (k_r = ", kr, " N/m on the lightest particle, m = ", mass,
+            " kg); take a smaller step or a softer k_r"));
+    }
     return warnings;
   }
 
@@ -309,7 +436,7 @@ class frictional_system {
         const scalar_type r = p.radii()[i];
         sum += double(law_.energy(contact::normal_contact<scalar_type>{scalar_type(overlap),
                                                                        scalar_type(0), r, r}));
-        sum += double(tangential_.energy(wall_states_[w][i].history));
+        sum += spring_energy(wall_states_[w][i]);
       }
     return sum;
   }
@@ -354,7 +481,7 @@ class frictional_system {
       for (int a = 0; a < D; ++a) vn += g.normal[a] * w[a];
       detail::describe_contact(c, law_, i, j, g, -vn, radius[i], radius[j]);
       c.tangential = contacts_[k].tangential.template cast<double>();
-      c.tangential_energy = double(tangential_.energy(contacts_[k].history));
+      c.tangential_energy = spring_energy(contacts_[k]);
       fn(c);
     }
   }
@@ -414,9 +541,10 @@ class frictional_system {
 
   /// The contact response shared by pairs and walls: normal law, tangential law and the flows.
   struct response {
-    vector_type force;      ///< F on the first body
-    vector_type tangential; ///< its tangential part
-    double elastic;         ///< the normal law's conservative part φ'(δ)
+    vector_type force;            ///< F on the first body
+    vector_type tangential;       ///< its tangential part
+    angular_type rolling_torque;  ///< the rolling resistance's torque on the first body
+    double elastic;               ///< the normal law's conservative part φ'(δ)
     double dashpot_power;
     double friction;
   };
@@ -439,10 +567,31 @@ class frictional_system {
     state.tangential = t.force;
     // the work of the step's mean force on the relative motion, less what the spring stored
     const vector_type vt = contact::tangential_part<scalar_type, dimension>(tc.contact_velocity, normal);
-    const double friction = -0.5 * double((previous + t.force).dot(vt)) * double(dt) -
-                            (double(tangential_.energy(state.history)) - stored);
-    return {vector_type(fn * normal + t.force), t.force, double(elastic),
+    double friction = -0.5 * double((previous + t.force).dot(vt)) * double(dt) -
+                      (double(tangential_.energy(state.history)) - stored);
+    angular_type rolling_torque = particles_type::zero_angular();
+    if constexpr (resists_rolling) {
+      // the rolling spring on v_r, its torque −R* n × f_r on i, its dissipation as the tangential one's
+      const vector_type vr = Rolling::template rolling_velocity<dimension>(omega_i, omega_j, normal,
+                                                                          effective_radius);
+      auto& rolling = state.rolling;
+      const vector_type previous_rolling = rolling.force;
+      const double stored_rolling = double(rolling_.spring.energy(rolling.spring));
+      rolling.force = rolling_.spring.update(rolling.spring, {normal, vr, fn, dt}).force;
+      friction += -0.5 * double((previous_rolling + rolling.force).dot(vr)) * double(dt) -
+                  (double(rolling_.spring.energy(rolling.spring)) - stored_rolling);
+      rolling_torque = contact::moment<scalar_type, dimension>(vector_type(-effective_radius * normal),
+                                                               rolling.force);
+    }
+    return {vector_type(fn * normal + t.force), t.force, rolling_torque, double(elastic),
             double(fn - elastic) * double(overlap_rate), friction};
+  }
+
+  /// The energy a contact's springs hold: E_t, and E_r with rolling resistance.
+  double spring_energy(const contact_state& state) const noexcept {
+    double e = double(tangential_.energy(state.history));
+    if constexpr (resists_rolling) e += double(rolling_.spring.energy(state.rolling.spring));
+    return e;
   }
 
   /// a = sqrt(R* δ) for a law whose stiffness depends on it (Mindlin's), else 0 (unused).
@@ -456,7 +605,7 @@ class frictional_system {
 
   /// A contact that opened: its spring's energy counts as dissipated, and it starts afresh.
   void forget(contact_state& state, frictional_flows& flows) const noexcept {
-    flows.friction += double(tangential_.energy(state.history));
+    flows.friction += spring_energy(state);
     state = contact_state{};
   }
 
@@ -507,6 +656,10 @@ class frictional_system {
       force[j] -= r.force;
       add_torque(torque[i], normal, arm_i, r.tangential);
       add_torque(torque[j], normal, arm_j, r.tangential);
+      if constexpr (resists_rolling) {
+        torque[i] += r.rolling_torque;
+        torque[j] -= r.rolling_torque;
+      }
       flows.dashpot += r.dashpot_power;
       // the box's work: on every force that sees u, else on the elastic normal force alone
       flows.box -= full_velocity_ ? double(r.force.dot(u)) : r.elastic * double(normal.dot(u));
@@ -524,10 +677,7 @@ class frictional_system {
           forget(states[i], flows);
           continue;
         }
-        if (!(d > 0))
-          throw run_error(detail::concat("particle ", p.ids()[i], " passed through wall ", wi,
-                                         " (its centre is ", -d,
-                                         " m behind the plane): the step or the load is too large"));
+        require_in_front(d, p, i, wi, ": the step or the load is too large");
         const S overlap = S(double(radius[i]) - d);
         excessive |= overlap > S(divergence_overlap) * radius[i];
         const vector_type w = v[i] - wall_velocity.template cast<S>();
@@ -535,6 +685,7 @@ class frictional_system {
                                S(d), S(0), overlap, radius[i], radius[i], radius[i], dt);
         force[i] += r.force;
         add_torque(torque[i], normal, S(d), r.tangential);
+        if constexpr (resists_rolling) torque[i] += r.rolling_torque;
         on_wall -= r.force.template cast<double>();
         flows.dashpot += r.dashpot_power;
         flows.walls += double(r.force.template cast<double>().dot(wall_velocity));
@@ -566,6 +717,186 @@ class frictional_system {
     flows_ = flows;
   }
 
+  /// max(κ_n, μ κ_n, k_t (1 + r²m/I)) of a contact of overlap δ between radii r_i, r_j (reduced radius
+  /// R* = r_i r_j/(r_i + r_j), r_i at a wall).
+  double static_stiffness(double overlap, double radius_i, double radius_j, double reduced) const {
+    const contact::normal_contact<scalar_type> nc{scalar_type(overlap), scalar_type(0),
+                                                  scalar_type(radius_i), scalar_type(radius_j)};
+    double k = 0;
+    if constexpr (HessianContactLaw<Law>) {
+      k = double(law_.stiffness(nc));
+    } else {
+      k = double(law_.elastic_force(nc)) / overlap;
+    }
+    double kt = 0;
+    if constexpr (requires { tangential_.tangential_stiffness; }) {
+      kt = double(tangential_.tangential_stiffness);
+    } else if constexpr (requires { tangential_.stiffness(scalar_type(1)); }) {
+      kt = double(tangential_.stiffness(scalar_type(std::sqrt(reduced * overlap))));
+    }
+    // a sliding contact's force μ f_n changes with the overlap at μ κ_n
+    const double mu = double(tangential_.friction_coefficient);
+    // the rolling spring turns the particles: k_r R*²/I ≤ k_r/(κ m) per unit mass (R* ≤ r)
+    double kr = 0;
+    if constexpr (resists_rolling) kr = double(rolling_.stiffness()) / inertia_factor<dimension>();
+    return std::max({k, mu * k, kt * (1.0 + 1.0 / inertia_factor<dimension>()), kr});
+  }
+
+  /// The rolling resistance without its dashpot (statics).
+  Rolling static_rolling() const {
+    Rolling r = rolling_;
+    if constexpr (resists_rolling) r.spring.tangential_damping = scalar_type(0);
+    return r;
+  }
+
+  /// Refuses a touching particle whose centre lies at distance d behind wall wi.
+  static void require_in_front(double d, const particles_type& p, std::size_t i, std::size_t wi,
+                               const char* when) {
+    if (!(d > 0))
+      throw run_error(detail::concat("particle ", p.ids()[i], " passed through wall ", wi, " (its "
+                                     "centre is ", -d, " m behind the plane)", when));
+  }
+
+  /// The tangential law without its dashpot: statics see the springs and Coulomb's bound only.
+  Tangential static_tangential() const {
+    Tangential t = tangential_;
+    t.tangential_damping = scalar_type(0);
+    return t;
+  }
+
+  template <bool Commit>
+  void static_pass(const particles_type& p, const static_field& q, static_field& out,
+                   static_summary& summary) {
+    using S = scalar_type;
+    using angular_type = typename particles_type::angular_type;
+    constexpr int D = dimension;
+    const std::size_t n = p.size();
+    out.setZero(static_rows, Eigen::Index(n));
+    summary = {};
+    frictional_flows forgotten;  // statics keep no ledger
+    const Tangential law_t = static_tangential();
+    [[maybe_unused]] const Rolling rolling_static = static_rolling();
+    const frame f = current_frame();
+    const auto& radius = p.radii();
+    const double* x = p.positions().data()->data();
+    double strain[D];
+    for (int a = 0; a < D; ++a) strain[a] = 1.0 - 1.0 / static_ratio_[a];
+    auto displacement = [&](std::size_t i) {
+      vector_type u;
+      for (int a = 0; a < D; ++a) u[a] = S(q(a, Eigen::Index(i)));
+      return u;
+    };
+    auto rotation = [&](std::size_t i) {
+      if constexpr (D == 2) {
+        return angular_type(S(q(2, Eigen::Index(i))));
+      } else {
+        return angular_type(S(q(3, Eigen::Index(i))), S(q(4, Eigen::Index(i))),
+                            S(q(5, Eigen::Index(i))));
+      }
+    };
+    auto add = [&](std::size_t i, const vector_type& force, const angular_type& torque) {
+      for (int a = 0; a < D; ++a) out(a, Eigen::Index(i)) += double(force[a]);
+      if constexpr (D == 2) {
+        out(2, Eigen::Index(i)) += double(torque);
+      } else {
+        for (int a = 0; a < 3; ++a) out(3 + a, Eigen::Index(i)) += double(torque[a]);
+      }
+    };
+    // one contact: the elastic normal force, the trial springs from the committed histories;
+    // returns f_n, f_t and the rolling torque on i
+    auto respond_static = [&](contact_state& committed, const vector_type& normal,
+                              const vector_type& slip, const angular_type& turn_i,
+                              const angular_type& turn_j, S overlap, S radius_i, S radius_j,
+                              S effective_radius) {
+      const contact::normal_contact<S> nc{overlap, S(0), radius_i, radius_j};
+      const S fn = law_.elastic_force(nc);
+      const contact::tangential_contact<S, D> tc{normal, slip, fn, S(1),
+                                                 contact_radius(effective_radius, overlap)};
+      history_type h = committed.history;
+      const auto t = law_t.update(h, tc);
+      angular_type rolling_torque = particles_type::zero_angular();
+      if constexpr (resists_rolling) {
+        auto spring = committed.rolling.spring;
+        const vector_type roll =
+            Rolling::template rolling_velocity<D>(turn_i, turn_j, normal, effective_radius);
+        const vector_type fr = rolling_static.spring.update(spring, {normal, roll, fn, S(1)}).force;
+        rolling_torque = contact::moment<S, D>(vector_type(-effective_radius * normal), fr);
+        if constexpr (Commit) committed.rolling = {spring, fr};
+      }
+      if constexpr (Commit) {
+        committed.history = h;
+        committed.tangential = t.force;
+      }
+      ++summary.contacts;
+      summary.normal_force_sum += double(fn);
+      summary.sliding += t.sliding ? 1 : 0;
+      return std::tuple(fn, t.force, rolling_torque);
+    };
+    const auto& table = pairs();
+    for (std::size_t k = 0; k < table.size(); ++k) {
+      const std::uint32_t i = table.first()[k], j = table.second()[k];
+      auto g = pair_separation<S, D>(x + std::size_t(i) * D, x + std::size_t(j) * D,
+                                     table.shifts()[k].data(), f.l, radius[i], radius[j]);
+      if (!g.touching) {
+        if constexpr (Commit) forget(contacts_[k], forgotten);
+        continue;
+      }
+      resolve_contact(g);
+      vector_type normal, slip = displacement(i) - displacement(j);
+      for (int a = 0; a < D; ++a) {
+        normal[a] = g.normal[a];
+        slip[a] += remaps_positions ? S(strain[a] * double(g.branch[a]))
+                                    : S(-double(g.image[a]) * f.l[a] * strain[a]);
+      }
+      const S half = S(0.5) * g.overlap;
+      const S arm_i = radius[i] - half, arm_j = radius[j] - half;
+      slip = contact::relative_contact_velocity<S, D>(slip, vector_type::Zero(), rotation(i),
+                                                      rotation(j), normal, arm_i, arm_j);
+      const auto [fn, ft, roll] =
+          respond_static(contacts_[k], normal, slip, rotation(i), rotation(j), g.overlap,
+                         radius[i], radius[j], radius[i] * radius[j] / g.contact_distance);
+      const vector_type force = fn * normal + ft;
+      const angular_type arm_torque_j = contact::moment<S, D>(vector_type(-arm_j * normal), ft);
+      add(i, force, angular_type(contact::moment<S, D>(vector_type(-arm_i * normal), ft) + roll));
+      add(j, vector_type(-force), angular_type(arm_torque_j - roll));
+      summary.virial += double(fn) * double(g.distance);
+      summary.max_relative_overlap =
+          std::max(summary.max_relative_overlap, double(g.overlap / g.contact_distance));
+    }
+    for (std::size_t wi = 0; wi < walls_.size(); ++wi) {
+      const wall_type& wall = walls_[wi];
+      const vector_type normal = wall.normal.template cast<S>();
+      vec<double, D> on_wall = vec<double, D>::Zero();
+      for (std::size_t i = 0; i < n; ++i) {
+        auto& state = wall_states_[wi][i];
+        const double d = wall.distance(p.positions()[i], box_.time());
+        if (!(d < double(radius[i]))) {
+          if constexpr (Commit) forget(state, forgotten);
+          continue;
+        }
+        require_in_front(d, p, i, wi, " during a minimisation");
+        const S overlap = S(double(radius[i]) - d);
+        const vector_type slip = contact::relative_contact_velocity<S, D>(
+            displacement(i), vector_type::Zero(), rotation(i), particles_type::zero_angular(),
+            normal, S(d), S(0));
+        const auto [fn, ft, roll] =
+            respond_static(state, normal, slip, rotation(i), particles_type::zero_angular(),
+                           overlap, radius[i], radius[i], radius[i]);
+        const vector_type force = fn * normal + ft;
+        add(i, force, angular_type(contact::moment<S, D>(vector_type(-S(d) * normal), ft) + roll));
+        on_wall -= force.template cast<double>();
+        summary.virial += double(fn) * d;
+        summary.max_relative_overlap =
+            std::max(summary.max_relative_overlap, double(overlap) / double(radius[i]));
+      }
+      wall_forces_[wi] = on_wall;
+    }
+    if constexpr (Body::enabled) {
+      for (std::size_t i = 0; i < n; ++i)
+        out.template topRows<D>().col(Eigen::Index(i)) += double(p.masses()[i]) * body_.acceleration;
+    }
+  }
+
   Law law_;
   Tangential tangential_;
   Boundary box_;
@@ -574,6 +905,7 @@ class frictional_system {
   Body body_;
   std::vector<wall_type> walls_;
   bool full_velocity_;
+  [[no_unique_address]] Rolling rolling_;
   neighbor::pair_history<contact_state> contacts_;
   std::vector<std::vector<contact_state>> wall_states_;
   std::vector<vec<double, dimension>> wall_forces_;
@@ -581,6 +913,7 @@ class frictional_system {
   std::size_t prepared_for_ = 0;
   frictional_flows flows_{}, previous_flows_{};
   frictional_ledger ledger_{};
+  vec<double, dimension> static_ratio_ = vec<double, dimension>::Ones();
 };
 
 }  // namespace granum

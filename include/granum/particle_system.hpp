@@ -186,6 +186,21 @@ vec<double, Box::dimension> move_box_checked(Box& box, const Search& search, dou
   return ratio;
 }
 
+/// Turns a search's reordering of the particles on or off (searches that never reorder ignore
+/// it), and whether it is on.
+template <class Search>
+void set_search_reordering(Search& search, bool on) noexcept {
+  if constexpr (requires { search.set_reordering(on); }) search.set_reordering(on);
+}
+template <class Search>
+bool search_reordering(const Search& search) noexcept {
+  if constexpr (requires { search.reordering(); }) {
+    return search.reordering();
+  } else {
+    return false;
+  }
+}
+
 /// The velocity of particle i relative to the affine field: the stored one under the affine drive
 /// (stored velocities are peculiar), v − ε̇ ⊙ x under images_only.
 template <class Box, class Particles>
@@ -306,16 +321,8 @@ class particle_system {
   }
   /// Whether neighbour-list builds may reorder the particles (searches that never reorder ignore
   /// it). A minimiser turns reordering off while it holds vectors indexed by particle.
-  void set_reordering(bool on) noexcept {
-    if constexpr (requires { search_.set_reordering(on); }) search_.set_reordering(on);
-  }
-  bool reordering() const noexcept {
-    if constexpr (requires { search_.reordering(); }) {
-      return search_.reordering();
-    } else {
-      return false;
-    }
-  }
+  void set_reordering(bool on) noexcept { detail::set_search_reordering(search_, on); }
+  bool reordering() const noexcept { return detail::search_reordering(search_); }
   /// The candidate pairs of the last neighbour update.
   const neighbor::pair_table<dimension>& pairs() const noexcept {
     return neighbor::pairs_of<dimension>(search_);

@@ -1,5 +1,6 @@
-// Must not compile: a minimiser on a frictional system, whose tangential forces follow a history
-// rather than an energy of the positions. The build fails with minimize()'s message.
+// Must not compile: a Newton minimiser on a frictional system, whose tangential forces follow a
+// history rather than an energy of the positions (only FIRE applies). The build fails with
+// minimize()'s message.
 #include <granum/granum.hpp>
 #include <granum/minimize/minimize.hpp>
 
@@ -10,5 +11,5 @@ int main() {
                                 granum::neighbor::verlet_list<2>{});
   granum::rotating_particles<double, 2> p;
   p.add({0.5, 0.5}, 0.1, 1.0);
-  return int(granum::minimize::minimize(sys, p, granum::minimize::fire{}).iterations);
+  return int(granum::minimize::minimize(sys, p, granum::minimize::trust_region{}).iterations);
 }

@@ -257,6 +257,20 @@ def main():
               f"{dim}D frictional run: friction dissipates and the balance closes "
               f"({summary['dissipated_friction']:.3g} J, {summary['energy_balance_error']:.3g})")
 
+    # frictional quasi-static steps (FIRE 2.0 on forces and torques), 2D and 3D: every step converges
+    for dim in ("2", "3"):
+        fq = os.path.join(scratch, "friction_static" + dim)
+        r = run(program, "--dimension", dim, "--particles", "150", "--cycles", "1",
+                "--strain-steps-per-cycle", "8", "--solver", "fire2", "--friction", "0.5",
+                "--output", fq, "--quiet", "--no-plots")
+        check(r.returncode == 0, f"{dim}D frictional quasi-static run exits 0 ({r.stderr.strip()[-200:]})")
+        summary = json.load(open(os.path.join(fq, "summary.json")))
+        with open(os.path.join(fq, "solver_steps.csv")) as f:
+            steps = list(csv.DictReader(f))
+        check(summary["parameters"]["solver"] == "fire2" and summary["parameters"]["friction"] == 0.5
+              and len(steps) == 9 and all(s["status"] == "converged" for s in steps),
+              f"{dim}D frictional quasi-static run: fire2, mu and 9 converged minimisations")
+
     # restart from a packing file
     again = os.path.join(scratch, "again")
     r = run(program, "--input", os.path.join(out, "packing_final.csv"), "--cycles", "1",
@@ -326,7 +340,8 @@ def main():
                          (["--solver", "cg", "--precision", "float"], "double"),
                          (["--friction", "-0.1"], "--friction"),
                          (["--third-axis", "shares"], "--third-axis"),
-                         (["--friction", "0.5", "--solver", "fire"], "--friction"),
+                         (["--friction", "0.5", "--solver", "fire"], "--solver fire2"),
+                         (["--friction", "0.5", "--solver", "fire2", "--warm-start", "on"], "--warm-start on"),
                          # hostile values: malformed, non-finite, out of range, empty
                          (["--amplitude", "1e"], "--amplitude"), (["--phi", "abc"], "--phi"),
                          (["--cycles", "12abc"], "--cycles"), (["--dt", "nan"], "--dt"),

@@ -244,4 +244,41 @@ struct mindlin_coulomb_friction {
   }
 };
 
+/// No rolling resistance (frictional_system's default): no rolling spring is stored.
+struct no_rolling_resistance {
+  static constexpr bool enabled = false;
+};
+
+/// Rolling resistance as an elastic–plastic spring-dashpot on the relative rolling motion
+/// (Iwashita & Oda, J. Eng. Mech. 124, 285 (1998); Luding, Granular Matter 10, 235 (2008),
+/// section 2.4): with R* = r_i r_j/(r_i + r_j) (r_i at a wall) the rolling velocity
+///   v_r = −R* (ω_i − ω_j) × n
+/// loads a rolling spring ξ_r exactly as linear_coulomb_friction loads the tangential one
+/// (turned into the tangent plane, f_r = −k_r ξ_r − γ_r v_r, bounded by μ_r max(f_n, 0)), and
+/// f_r acts as the torque −R* n × f_r on i and R* n × f_r on j (their power is f_r·v_r), with no
+/// force on the centres.
+/// The bound caps the resisting torque at μ_r R* f_n: a ball rolling on a wall under its weight
+/// m g decelerates at μ_r g/(1 + κ) (κ = I/(m r²)) and then rests; on an incline it rests while
+/// tan θ ≤ μ_r (and μ). v_r is the same seen from either particle, so the spring is not turned
+/// round when a pair is stored the other way. E_r = k_r |ξ_r|²/2 is potential energy.
+template <Scalar S>
+struct rolling_resistance {
+  using scalar_type = S;
+  static constexpr bool enabled = true;
+  linear_coulomb_friction<S> spring;  ///< k_r [N/m], γ_r [N s/m], μ_r (dimensionless)
+
+  rolling_resistance(S stiffness, S damping, S coefficient) : spring(stiffness, damping, coefficient) {}
+
+  S stiffness() const noexcept { return spring.tangential_stiffness; }
+  S damping() const noexcept { return spring.tangential_damping; }
+  S coefficient() const noexcept { return spring.friction_coefficient; }
+
+  /// v_r for the unit normal n from j to i.
+  template <int D>
+  static vec<S, D> rolling_velocity(const angular<S, D>& omega_i, const angular<S, D>& omega_j,
+                                    const vec<S, D>& normal, S reduced_radius) noexcept {
+    return -reduced_radius * cross<S, D>(angular<S, D>(omega_i - omega_j), normal);
+  }
+};
+
 }  // namespace granum::contact

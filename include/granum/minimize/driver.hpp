@@ -11,11 +11,19 @@
 // A minimiser that needs more than the system offers is refused at compile time: trust_region
 // and gradient_descent need a HessianSystem (a law with stiffness(c)), nonlinear_cg and lbfgs an
 // EnergySystem (a law with energy(c)), fire and fire2 only forces.
+//
+// A frictional system (frictional_system.hpp) is relaxed by fire or fire2 alone, on forces and
+// torques (minimize/frictional_landscape.hpp): one call is one increment from the committed
+// state, whose tangential histories are held while the minimiser runs and committed when it ends
+// (converged or not: the state the particles are left in). The box's deformation since the last
+// commit or dynamic step (advance_to under the affine drive: a strain step) loads the springs
+// as part of the increment.
 
 #include <type_traits>
 
 #include "granum/concepts/minimizer.hpp"
 #include "granum/minimize/convergence.hpp"
+#include "granum/minimize/frictional_landscape.hpp"
 #include "granum/minimize/landscape.hpp"
 
 namespace granum::minimize {
@@ -48,6 +56,27 @@ void wrap_into_box(System& sys, typename System::particles_type& p) {
 }
 
 template <class M, ForceSystem System>
+requires requires { requires System::frictional; }
+minimize_result minimize(System& sys, typename System::particles_type& p, const M& solver,
+                         const convergence& criteria = {}) {
+  static_assert(M::needs == requirement::forces,
+                "granum::minimize: the system is frictional: its tangential forces depend on the "
+                "path (sliding dissipates), so no energy or Hessian of the positions exists; "
+                "relax it with fire or fire2, which need forces and torques only");
+  static_assert(LandscapeMinimizer<M, frictional_landscape<System>>,
+                "granum::minimize: the solver does not model LandscapeMinimizer");
+  sys.prepare(p);
+  minimize_result r;
+  {
+    frictional_landscape<System> l(sys, p);
+    r = solver.run(l, criteria);
+    l.finish();
+  }
+  wrap_into_box(sys, p);
+  return r;
+}
+
+template <class M, ForceSystem System>
 minimize_result minimize(System& sys, typename System::particles_type& p, const M& solver,
                          const convergence& criteria = {}) {
   static_assert(M::needs != requirement::hessian || HessianSystem<System>,
@@ -58,10 +87,6 @@ minimize_result minimize(System& sys, typename System::particles_type& p, const 
       M::needs != requirement::energy || EnergySystem<System>,
       "granum::minimize: this minimiser needs an energy, but the system's contact law "
       "has no energy(c) = φ(δ) (it does not model ConservativeContactLaw); use fire or fire2");
-  static_assert(!requires { requires System::frictional; },
-                "granum::minimize: the system is frictional: its tangential forces depend on a "
-                "history, not on an energy of the positions, so no minimiser applies (run its "
-                "dynamics with background friction to relax it)");
   static_assert(Minimizer<M, System>, "granum::minimize: the solver does not model Minimizer");
   sys.prepare(p);
   minimize_result r;

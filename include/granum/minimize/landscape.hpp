@@ -67,8 +67,78 @@ struct landscape_state {
   std::vector<contact_curvature<D>> curvature;  ///< kept when the landscape keeps curvature
 };
 
+namespace detail {
+/// What every particle landscape keeps and answers: the last evaluation and the one before the
+/// last trial, the particles' 1/m and smallest radius, a monitor and the evaluation counter;
+/// trial() and reject() through Derived's move() and evaluate().
+template <class Derived, int Rows>
+class landscape_base {
+ public:
+  const landscape_state<Rows>& state() const noexcept { return state_[active_]; }
+  /// The state before the last trial (valid after trial()).
+  const landscape_state<Rows>& previous_state() const noexcept { return state_[previous_]; }
+  const field<Rows>& force() const noexcept { return state().force; }
+  double energy() const noexcept { return state().energy; }
+  double max_force() const noexcept { return state().max_force; }
+  double force_norm() const noexcept { return state().force_norm; }
+  double mean_contact_force() const noexcept { return state().mean_contact_force; }
+  /// 1/m_k in minimisation order.
+  const Eigen::VectorXd& inverse_masses() const noexcept { return inverse_mass_; }
+  double min_radius() const noexcept { return min_radius_; }
+
+  /// Called by the minimisers after every outer iteration with the accepted state (tests, traces).
+  using monitor_type = std::function<void(std::size_t, const landscape_state<Rows>&)>;
+  void set_monitor(monitor_type monitor) { monitor_ = std::move(monitor); }
+  void iteration_done(std::size_t iteration) const {
+    if (monitor_) monitor_(iteration, state());
+  }
+  std::size_t force_evaluations() const noexcept { return evaluations_; }
+
+  /// Moves by alpha s and evaluates there, keeping the state before the move for reject().
+  void trial(const field<Rows>& s, double alpha) {
+    self().move(s, alpha);
+    previous_ = active_;
+    active_ = 1 - active_;
+    self().evaluate();
+  }
+  /// Undoes the last trial: moves back and restores the state before it.
+  void reject(const field<Rows>& s, double alpha) {
+    self().move(s, -alpha);
+    active_ = previous_;
+  }
+
+ protected:
+  /// Zero forces of p's size, p's 1/m and smallest radius.
+  template <class Particles>
+  explicit landscape_base(const Particles& p) {
+    const Eigen::Index n = Eigen::Index(p.size());
+    for (auto& st : state_) st.force.setZero(Rows, n);
+    inverse_mass_.resize(n);
+    for (Eigen::Index k = 0; k < n; ++k)
+      inverse_mass_[k] = double(p.inverse_masses()[std::size_t(k)]);
+    min_radius_ = double(p.min_radius());
+  }
+  landscape_state<Rows>& active_state() noexcept { return state_[active_]; }
+
+  landscape_state<Rows> state_[2];
+  int active_ = 0, previous_ = 0;
+  Eigen::VectorXd inverse_mass_;
+  double min_radius_ = 0;
+  std::size_t evaluations_ = 0;
+  monitor_type monitor_;
+
+ private:
+  Derived& self() noexcept { return static_cast<Derived&>(*this); }
+};
+}  // namespace detail
+
 template <ForceSystem System>
-class landscape {
+class landscape : public detail::landscape_base<landscape<System>, System::dimension> {
+  using base = detail::landscape_base<landscape<System>, System::dimension>;
+  using base::state_;
+  using base::active_;
+  using base::evaluations_;
+
  public:
   using particles_type = typename System::particles_type;
   using law_type = typename System::law_type;
@@ -80,17 +150,12 @@ class landscape {
 
   /// keep_curvature: store the contacts' κ, f, n at every evaluation (for Hessian products).
   landscape(System& sys, particles_type& p, bool keep_curvature)
-      : sys_(sys),
+      : base(p),
+        sys_(sys),
         p_(p),
         keep_curvature_(keep_curvature && has_hessian),
         reordering_(sys.reordering()) {
     sys_.set_reordering(false);
-    const std::size_t n = p.size();
-    for (auto& s : state_) s.force.setZero(dimension, Eigen::Index(n));
-    inverse_mass_.resize(Eigen::Index(n));
-    for (std::size_t k = 0; k < n; ++k)
-      inverse_mass_[Eigen::Index(k)] = double(p.inverse_masses()[k]);
-    min_radius_ = double(p.min_radius());
     sys_.update_neighbors(p_);
   }
   ~landscape() { sys_.set_reordering(reordering_); }
@@ -101,26 +166,7 @@ class landscape {
   std::size_t size() const noexcept { return p_.size(); }
   System& system() noexcept { return sys_; }
   particles_type& particles() noexcept { return p_; }
-  const landscape_state<dimension>& state() const noexcept { return state_[active_]; }
-  const field_type& force() const noexcept { return state().force; }
-  double energy() const noexcept { return state().energy; }
-  double max_force() const noexcept { return state().max_force; }
-  double force_norm() const noexcept { return state().force_norm; }
-  double mean_contact_force() const noexcept { return state().mean_contact_force; }
-  /// The state before the last trial (valid after trial()).
-  const landscape_state<dimension>& previous_state() const noexcept { return state_[previous_]; }
-  /// 1/m_k in minimisation order.
-  const Eigen::VectorXd& inverse_masses() const noexcept { return inverse_mass_; }
-  double min_radius() const noexcept { return min_radius_; }
-
-  /// Called by the minimisers after every outer iteration with the accepted state (tests, traces).
-  using monitor_type = std::function<void(std::size_t, const landscape_state<dimension>&)>;
-  void set_monitor(monitor_type monitor) { monitor_ = std::move(monitor); }
-  void iteration_done(std::size_t iteration) const {
-    if (monitor_) monitor_(iteration, state());
-  }
-
-  std::size_t force_evaluations() const noexcept { return evaluations_; }
+  using base::state;
   std::size_t hessian_vector_products() const noexcept { return products_; }
 
   /// Forces, energy and contact statistics at the current positions.
@@ -211,19 +257,6 @@ class landscape {
     sys_.update_neighbors(p_);
   }
 
-  /// Moves by alpha s and evaluates there, keeping the state before the move for reject().
-  void trial(const field_type& s, double alpha) {
-    move(s, alpha);
-    previous_ = active_;
-    active_ = 1 - active_;
-    evaluate();
-  }
-  /// Undoes the last trial: moves back and restores the state before it.
-  void reject(const field_type& s, double alpha) {
-    move(s, -alpha);
-    active_ = previous_;
-  }
-
   /// The largest contact stiffness κ (secant f/δ for laws without φ'') at the current positions.
   double max_contact_stiffness() const {
     double kmax = 0;
@@ -279,12 +312,7 @@ class landscape {
   particles_type& p_;
   bool keep_curvature_;
   bool reordering_;
-  landscape_state<dimension> state_[2];
-  int active_ = 0, previous_ = 0;
-  Eigen::VectorXd inverse_mass_;
-  double min_radius_ = 0;
-  std::size_t evaluations_ = 0, products_ = 0;
-  monitor_type monitor_;
+  std::size_t products_ = 0;
 };
 
 }  // namespace granum::minimize

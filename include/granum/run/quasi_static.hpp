@@ -14,6 +14,10 @@
 // the velocities are zero, so observers that read contact forces (stress) see the conservative
 // forces only. p.forces() holds the conservative forces after every step.
 //
+// A frictional system (FIRE only) holds its tangential histories through each strain step,
+// the affine map included, and commits them when the step's minimisation ends; its steps start
+// cold (a warm start is refused).
+//
 // A step that does not converge is reported in its minimize_result and counted (the result's
 // failed_steps and a warning; status not_converged); stop_on_failure ends the run there.
 
@@ -144,6 +148,12 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
     throw invalid_input("quasi-static runs need at least one strain step per cycle");
   const double period = sys.boundary().protocol().period();
   require_positive("protocol period", period);
+  if constexpr (requires { requires System::frictional; }) {
+    if (protocol.warm_start)
+      throw invalid_input(
+          "a frictional system's strain steps start cold: a warm start would move the particles "
+          "outside the increment whose tangential history the minimiser holds");
+  }
   const std::size_t total = detail::total_steps(per_cycle, cycles);
   detail::check_resume(state, total);
   if (state.phase == run_phase::not_started) state.start_time = sys.boundary().time();
