@@ -29,6 +29,13 @@ static_assert(sizeof(rotating_particles<double, 2>) ==
               sizeof(particles<double, 2>) + 3 * sizeof(std::vector<double>));
 static_assert(HistoryFreeContactLaw<contact::linear_spring_dashpot<double>>);
 static_assert(!has_tangential_force<contact_view<2>> && has_tangential_force<frictional_contact_view<2>>);
+// A frictional scene without rolling resistance stores no rolling spring.
+using plain_frictional = frictional_system<contact::linear_spring_dashpot<double>,
+                                           contact::linear_coulomb_friction<double>,
+                                           boundary::periodic_box<2>, neighbor::verlet_list<2>>;
+static_assert(!plain_frictional::resists_rolling &&
+              sizeof(plain_frictional::contact_state) ==
+                  sizeof(contact::tangential_spring<double, 2>) + sizeof(vec<double, 2>));
 
 // The wall scene: one particle of radius 1 m and mass 1 kg resting on the wall y = 5 m under
 // the body force m g with g = (F/m, −1 m/s²) (normal load N = 1 N, horizontal pull F), μ = 0.5.
