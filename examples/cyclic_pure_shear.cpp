@@ -204,8 +204,6 @@ config parse(int argc, char** argv) {
        "--friction starts each strain step cold: drop --warm-start on (a warm start moves the "
        "particles outside the step's held history)"},
       {c.frictional() && c.precision == "float", "--friction runs in double: drop --precision float"},
-      {c.frictional() && (!c.restart.empty() || c.checkpoint_every > 0),
-       "--friction runs are not checkpointed: drop --restart and --checkpoint-every"},
       {c.frictional() && cl.given("--threads") && o.threads > 1, "--friction runs on one thread"},
       {c.frictional() && c.moduli, "--moduli is of the frictionless packing: drop --friction"},
       {!(c.tangential_stiffness_ratio > 0), "--tangential-stiffness-ratio must be positive"},
@@ -445,9 +443,7 @@ int run(const config& c) {
   auto sys = make_system(
       box_type(shear(lengths, boundary::make_stretch(profile, c.amplitude, cycle_time), third)));
   run_state state;
-  if constexpr (!Frictional) {
-    if (saved) io::restore_system(*saved, sys, p), state = load_run_state(*saved);
-  }
+  if (saved) io::restore_system(*saved, sys, p), state = load_run_state(*saved);
   // a frictional system is relaxed by FIRE 2.0 alone (forces and torques; parse() checks it)
   const auto quasi_static_protocol = [&] {
     if constexpr (Frictional) {

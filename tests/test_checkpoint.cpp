@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include <granum/frictional_system.hpp>
 #include <granum/io/checkpoint.hpp>
 
 #include "support.hpp"
@@ -177,6 +178,125 @@ TEST_CASE("a run restored from a checkpoint file ends bit-identical to the unint
   // reversal of the one-sided cosine at step 200; checkpoints before, at and after it
   const shear_scene<double, 2> scene(12, 200);
   for (std::size_t k : {1u, 150u, 200u, 333u}) check_restart(scene, 400, k, 1, 1, k < 200);
+}
+
+namespace {
+/// A frictional run: every particle's position, velocity, angular velocity, force and torque,
+/// the whole ledger and the walls' forces as bits.
+template <class System, class P>
+std::vector<double> frictional_bits(const System& sys, const P& p) {
+  std::vector<double> out;
+  constexpr int D = System::dimension;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    for (int a = 0; a < D; ++a) {
+      out.push_back(p.positions()[i][a]);
+      out.push_back(p.velocities()[i][a]);
+      out.push_back(p.forces()[i][a]);
+    }
+    if constexpr (D == 2) {
+      out.push_back(p.angular_velocities()[i]);
+      out.push_back(p.torques()[i]);
+    } else {
+      for (int a = 0; a < 3; ++a) {
+        out.push_back(p.angular_velocities()[i][a]);
+        out.push_back(p.torques()[i][a]);
+      }
+    }
+  }
+  const auto& l = sys.ledger();
+  out.insert(out.end(), {l.dissipated_dashpot, l.dissipated_background, l.dissipated_friction,
+                         l.work, l.work_box, l.work_walls, l.work_body});
+  for (const auto& f : sys.wall_forces())
+    for (int a = 0; a < D; ++a) out.push_back(f[a]);
+  return out;
+}
+
+/// make() builds the system, packing() the particles; `total` steps at once against k steps,
+/// a checkpoint file, a fresh system and total − k steps.
+template <class Make, class Packing>
+void check_frictional_restart(const Make& make, const Packing& packing, double dt,
+                              std::size_t total, std::size_t k, const char* what) {
+  auto p = packing();
+  auto whole = make();
+  REQUIRE(integrate_steps(velocity_verlet{}, whole, p, dt, total).ok());
+  const auto expected = frictional_bits(whole, p);
+  auto q = packing();
+  auto first = make();
+  REQUIRE(integrate_steps(velocity_verlet{}, first, q, dt, k).ok());
+  const std::size_t builds_at_checkpoint = first.search().rebuild_count();
+  io::checkpoint c;
+  io::save_system(c, first, q);
+  const fs::path file = scratch("frictional.bin");
+  c.save(file.string());
+  const auto back = io::checkpoint::load(file.string());
+  auto resumed = make();
+  decltype(q) r;
+  io::restore_system(back, resumed, r);
+  step_clock clock{0.0, dt, k};
+  REQUIRE(continue_steps(velocity_verlet{}, resumed, r, clock, total - k).ok());
+  const auto got = frictional_bits(resumed, r);
+  REQUIRE(p.ids() == r.ids());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < expected.size(); ++i)
+    differ += std::memcmp(&expected[i], &got[i], sizeof(double)) != 0;
+  MESSAGE(std::string(what) << ", checkpoint at " << k << " of " << total << ": " << differ
+                            << " of " << expected.size() << " numbers differ in any bit; list builds "
+                            << builds_at_checkpoint << " at the checkpoint, "
+                            << resumed.search().rebuild_count() << " at the end; friction dissipated "
+                            << resumed.ledger().dissipated_friction << " J");
+  CHECK(differ == 0);
+  CHECK(resumed.search().rebuild_count() == whole.search().rebuild_count());
+  CHECK(resumed.search().rebuild_count() > builds_at_checkpoint);  // histories carried after it
+  CHECK(resumed.ledger().dissipated_friction > 0);
+}
+}  // namespace
+
+TEST_CASE_TEMPLATE("a frictional run restored from a checkpoint ends bit-identical: a sheared "
+                   "packing with rolling resistance, and spheres settling on walls",
+                   T, std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
+  constexpr int D = T::value;
+  const int n = D == 2 ? 10 : 5;
+  const double r0 = 5e-3, dt = D == 2 ? 1e-5 : 2e-6;  // the tangential limit of light spheres
+  using protocol = boundary::pure_shear<D, boundary::one_sided_cosine>;
+  const double side = n * 2 * r0 * 0.98;
+  auto sheared = [&] {
+    return frictional_system(
+        contact::linear_spring_dashpot<double>(1e4, 0.2938),
+        contact::linear_coulomb_friction<double>(2.0 / 7.0 * 1e4, 0.2938, 0.5),
+        boundary::periodic_box<D, protocol>(protocol(testing::cube<D>(side), {0.05, 150 * dt})),
+        neighbor::verlet_list<D>{}, damping::background_friction<double>(0.0294),
+        boundary::no_body_force{}, {}, dashpot_velocity::full,
+        contact::rolling_resistance<double>(1e3, 0.01, 0.1));
+  };
+  auto lattice = [&] {
+    return rotating_particles<double, D>::from(
+        testing::lattice_packing<double, D>(n, r0, 0.02, 0.1, 0.05, 0.5, 7));
+  };
+  for (std::size_t k : {1u, 130u, 200u}) check_frictional_restart(sheared, lattice, dt, 300, k, "sheared");
+  // particles dropped onto a floor and against a side wall under gravity
+  const double height = 0.2;
+  auto walled = [&] {
+    return frictional_system(
+        contact::linear_spring_dashpot<double>(1e4, 0.2938),
+        contact::mindlin_coulomb_friction<double>(1e6, 0.1, 0.5),
+        boundary::periodic_box<D>(boundary::fixed_shape<D>{vec<double, D>::Constant(height)}),
+        neighbor::verlet_list<D>{}, damping::no_background_friction{},
+        boundary::gravity<D>(-9.81 * vec<double, D>::Unit(1)),
+        {boundary::flat_wall<D>(vec<double, D>::Unit(1), 0.01),
+         boundary::flat_wall<D>(vec<double, D>::Unit(0), 0.01)});
+  };
+  auto drop = [&] {
+    rotating_particles<double, D> p;
+    for (int i = 0; i < 4; ++i) {
+      vec<double, D> x = vec<double, D>::Constant(0.05);
+      x[0] = 0.0149 + 0.0101 * i;
+      x[1] = 0.0149 + 0.002 * i;
+      p.add_with_density(x, r0, 20.0, vec<double, D>::Zero(),
+                         rotating_particles<double, D>::zero_angular());
+    }
+    return p;
+  };
+  check_frictional_restart(walled, drop, dt, 3000, 1700, "walls and gravity");
 }
 
 TEST_CASE("exact restart in 3D and in float, and with the all-pairs search") {

@@ -56,8 +56,9 @@
 //
 // The loop is serial and scalar: friction's history makes each pair's step depend on its past,
 // which the vectorised frictionless kernel of particle_system does not carry. The Hessian
-// minimisers and checkpoints are for frictionless systems (frictional ones are refused at compile
-// time).
+// minimisers are for frictionless systems (frictional ones are refused at compile time).
+// state() and restore() carry every history, so io::save_system and io::restore_system restart a
+// frictional run exactly.
 
 #include <algorithm>
 #include <cmath>
@@ -124,6 +125,23 @@ struct frictional_contact_view : contact_view<D> {
   vec<double, D> force_vector() const noexcept { return this->force * this->normal + tangential; }
 };
 
+/// Everything a frictional_system carries besides its parameters (checkpoints): particle_system's
+/// parts, the pair histories (in the order of the search's table), the wall histories (per wall,
+/// per particle), the forces on the walls and the box's deformation since the last static commit.
+template <class BoxState, class SearchState, class ContactState, int D>
+struct frictional_system_state {
+  frictional_ledger ledger{};
+  frictional_flows flows{};
+  frictional_flows previous_flows{};
+  std::size_t prepared_for = 0;
+  BoxState box{};
+  SearchState search{};
+  std::vector<ContactState> contacts;
+  std::vector<std::vector<ContactState>> walls;
+  std::vector<vec<double, D>> wall_forces;
+  vec<double, D> static_ratio = vec<double, D>::Ones();
+};
+
 template <ContactLaw Law, class Tangential, class Boundary, class Search,
           class Damping = damping::no_background_friction,
           class Body = boundary::no_body_force,
@@ -173,7 +191,31 @@ class frictional_system {
     contact_state reversed() const {
       return {history.reversed(), vector_type(-tangential), rolling.reversed()};
     }
+    /// As numbers (checkpoints): the history, f_t, and the rolling spring and force.
+    static constexpr std::size_t values =
+        history_type::values + dimension + (resists_rolling ? 2 * dimension : 0);
+    void save(scalar_type* out) const noexcept {
+      history.save(out);
+      out += history_type::values;
+      for (int a = 0; a < dimension; ++a) out[a] = tangential[a];
+      if constexpr (resists_rolling) {
+        rolling.spring.save(out + dimension);
+        for (int a = 0; a < dimension; ++a) out[2 * dimension + a] = rolling.force[a];
+      }
+    }
+    void load(const scalar_type* in) noexcept {
+      history.load(in);
+      in += history_type::values;
+      for (int a = 0; a < dimension; ++a) tangential[a] = in[a];
+      if constexpr (resists_rolling) {
+        rolling.spring.load(in + dimension);
+        for (int a = 0; a < dimension; ++a) rolling.force[a] = in[2 * dimension + a];
+      }
+    }
   };
+  using search_state_type = typename detail::search_state<Search>::type;
+  using state_type = frictional_system_state<typename Boundary::state_type, search_state_type,
+                                             contact_state, dimension>;
 
   frictional_system(Law law, Tangential tangential, Boundary boundary, Search search = {},
                     Damping damping = {}, Body body = {}, std::vector<wall_type> walls = {},
@@ -365,6 +407,74 @@ class frictional_system {
   const frictional_ledger& ledger() const noexcept { return ledger_; }
   void reset_ledger() noexcept { ledger_ = {}; }
   const frictional_flows& flows() const noexcept { return flows_; }
+
+  /// The ledger, flows, prepared state, box, neighbour list and every history (see
+  /// frictional_system_state).
+  state_type state() const {
+    state_type s;
+    s.ledger = ledger_;
+    s.flows = flows_;
+    s.previous_flows = previous_flows_;
+    s.prepared_for = prepared_for_;
+    s.box = box_.state();
+    if constexpr (!std::same_as<search_state_type, stateless_search>) s.search = search_.state();
+    s.contacts = contacts_.values();
+    s.walls = wall_states_;
+    s.wall_forces = wall_forces_;
+    s.static_ratio = static_ratio_;
+    return s;
+  }
+
+  /// Sets the state saved by state() with the particles p as they were then. Refuses non-finite
+  /// values, a state prepared for another number of particles or walls, histories that do not
+  /// fit the restored neighbour list, and a box or list state these parameters do not give; the
+  /// system is then unchanged.
+  void restore(const state_type& s, particles_type& p) {
+    if (s.prepared_for != 0 && s.prepared_for != p.size())
+      throw invalid_input(detail::concat("system state: prepared for ", s.prepared_for,
+                                         " particles, but there are ", p.size()));
+    if (s.walls.size() != walls_.size() || s.wall_forces.size() != walls_.size())
+      throw invalid_input(detail::concat("system state: ", s.walls.size(), " walls' histories and ",
+                                         s.wall_forces.size(), " wall forces for ", walls_.size(),
+                                         " walls"));
+    for (const auto& states : s.walls)
+      if (states.size() != (s.prepared_for ? p.size() : 0))
+        throw invalid_input(detail::concat("system state: ", states.size(),
+                                           " wall histories for ", p.size(), " particles"));
+    for (double x : {s.ledger.dissipated_dashpot, s.ledger.dissipated_background, s.ledger.work,
+                     s.ledger.dissipated_friction, s.ledger.work_box, s.ledger.work_walls,
+                     s.ledger.work_body, s.flows.dashpot, s.flows.background, s.flows.box,
+                     s.flows.walls, s.flows.body, s.flows.friction, s.previous_flows.dashpot,
+                     s.previous_flows.background, s.previous_flows.box, s.previous_flows.walls,
+                     s.previous_flows.body, s.previous_flows.friction})
+      require_finite("system state: an energy ledger or flow entry", x);
+    for (int a = 0; a < dimension; ++a)
+      if (!(s.static_ratio[a] > 0) || !std::isfinite(s.static_ratio[a]))
+        throw invalid_input("system state: a box ratio that is not positive and finite");
+    const auto box_before = box_.state();
+    box_.restore(s.box);
+    try {
+      if constexpr (std::same_as<search_state_type, stateless_search>) {
+        if (s.prepared_for != 0) search_.update(p, box_);
+      } else {
+        search_.restore(s.search, p);
+      }
+      contacts_.assign(pairs(), std::span<const std::int64_t>(p.ids()), s.contacts);
+    } catch (...) {
+      box_.restore(box_before);
+      throw;
+    }
+    wall_states_ = s.walls;
+    if (wall_states_.empty() && !walls_.empty()) wall_states_.resize(walls_.size());
+    wall_forces_ = s.wall_forces;
+    ledger_ = s.ledger;
+    flows_ = s.flows;
+    previous_flows_ = s.previous_flows;
+    prepared_for_ = s.prepared_for;
+    static_ratio_ = s.static_ratio;
+    if constexpr (requires { search_.rebuild_count(); }) builds_seen_ = search_.rebuild_count();
+    if constexpr (requires { search_.reorder_count(); }) reorders_seen_ = search_.reorder_count();
+  }
 
   /// The normal law's check (check_time_step) and the tangential one: velocity Verlet on the
   /// tangential spring of the lightest particle is stable for Δt < (2/ω_t)(sqrt(1 + ζ_t²) − ζ_t),

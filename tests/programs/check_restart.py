@@ -4,7 +4,8 @@
 A run stopped and resumed from its checkpoint must end bit-identical to the run that never
 stopped: trace.csv, cycles.csv and packing_final.csv byte for byte. Checked for dynamics resumed
 at the end of a shorter run (--cycles 1, then --cycles 2), mid-cycle after a strain reversal and
-between samples, after SIGINT, and for a static solver mid-protocol. A restart with a changed
+between samples, after SIGINT, for a static solver mid-protocol, and for frictional dynamics and
+frictional quasi-static steps. A restart with a changed
 flag is refused naming it; a truncated or corrupted checkpoint is refused with a message and
 leaves the outputs alone. With 2000 disks (where the force loop runs on two threads), 1 and 2
 threads give the same trace.csv.
@@ -156,7 +157,33 @@ def main():
     check(r.returncode == 0, f"static restart exits 0 ({r.stderr.strip()[-200:]})")
     same_outputs(swhole, spart, "--solver fire resumed at strain step 13")
 
-    # 6. 2000 disks (a jittered 50 x 40 lattice of overlapping disks of radius 5 to 6 mm, a file
+    # 6. friction (μ = 0.5): the dynamics checkpointed at step 2900 (after the reversal), and
+    # FIRE 2.0's quasi-static steps at strain step 13 of 20, each resumed to the end
+    fbase = base + ("--friction", "0.5")
+    fwhole, fpart = path("friction_whole"), path("friction_part")
+    r = run(program, *fbase, "--cycles", "2", "--output", fwhole, *quiet)
+    check(r.returncode == 0, f"frictional run exits 0 ({r.stderr.strip()[-200:]})")
+    r = run(program, *fbase, "--cycles", "1", "--checkpoint-every", "2900", "--output", fpart,
+            *quiet)
+    check(r.returncode == 0, f"frictional run checkpointed at step 2900 ({r.stderr.strip()[-200:]})")
+    r = run(program, *fbase, "--cycles", "2", "--output", fpart, "--restart",
+            os.path.join(fpart, "checkpoint.bin"), *quiet)
+    check(r.returncode == 0, f"frictional restart exits 0 ({r.stderr.strip()[-200:]})")
+    same_outputs(fwhole, fpart, "--friction 0.5 resumed at step 2900")
+    fstatics = ("--particles", "150", "--amplitude", "0.005", "--solver", "fire2", "--friction",
+                "0.5", "--strain-steps-per-cycle", "20", "--seed", "3")
+    fswhole, fspart = path("friction_static_whole"), path("friction_static_part")
+    r = run(program, *fstatics, "--cycles", "2", "--output", fswhole, *quiet)
+    check(r.returncode == 0, f"frictional static run exits 0 ({r.stderr.strip()[-200:]})")
+    r = run(program, *fstatics, "--cycles", "1", "--checkpoint-every", "13", "--output", fspart,
+            *quiet)
+    check(r.returncode == 0, f"frictional static run checkpointed at step 13 ({r.stderr.strip()[-200:]})")
+    r = run(program, *fstatics, "--cycles", "2", "--output", fspart, "--restart",
+            os.path.join(fspart, "checkpoint.bin"), *quiet)
+    check(r.returncode == 0, f"frictional static restart exits 0 ({r.stderr.strip()[-200:]})")
+    same_outputs(fswhole, fspart, "--friction 0.5 --solver fire2 resumed at strain step 13")
+
+    # 7. 2000 disks (a jittered 50 x 40 lattice of overlapping disks of radius 5 to 6 mm, a file
     # rather than a prepared packing, to keep the test fast): the force loop on two threads
     # gives the same bits as on one
     rng = random.Random(11)

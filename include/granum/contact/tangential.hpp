@@ -28,6 +28,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <type_traits>
 
 #include <Eigen/Geometry>  // cross products
@@ -95,6 +96,14 @@ struct tangential_spring {
   vec<S, D> displacement = vec<S, D>::Zero();
   /// The spring seen from the other particle (the pair stored as (j, i)): −ξ.
   tangential_spring reversed() const { return {vec<S, D>(-displacement)}; }
+  /// As numbers (checkpoints): ξ.
+  static constexpr std::size_t values = D;
+  void save(S* out) const noexcept {
+    for (int a = 0; a < D; ++a) out[a] = displacement[a];
+  }
+  void load(const S* in) noexcept {
+    for (int a = 0; a < D; ++a) displacement[a] = in[a];
+  }
 };
 
 /// What the tangential law sees at a touching pair for one step.
@@ -176,6 +185,16 @@ struct mindlin_spring {
   S contact_radius = 0;
   /// The spring seen from the other particle: −F.
   mindlin_spring reversed() const { return {vec<S, D>(-force), contact_radius}; }
+  /// As numbers (checkpoints): F, then a.
+  static constexpr std::size_t values = D + 1;
+  void save(S* out) const noexcept {
+    for (int a = 0; a < D; ++a) out[a] = force[a];
+    out[D] = contact_radius;
+  }
+  void load(const S* in) noexcept {
+    for (int a = 0; a < D; ++a) force[a] = in[a];
+    contact_radius = in[D];
+  }
 };
 
 /// Mindlin's no-slip tangential stiffness for Hertzian contacts, k_t = 8 G* a (a = sqrt(R* δ),

@@ -54,6 +54,7 @@
 #include "granum/boundary/periodic_box.hpp"
 #include "granum/core/error.hpp"
 #include "granum/core/particles.hpp"
+#include "granum/core/rotating_particles.hpp"
 #include "granum/neighbor/verlet_list.hpp"
 #include "granum/particle_system.hpp"
 
@@ -625,11 +626,32 @@ parameter_list describe_system(const System& sys) {
                                           ? "affine"
                                           : "absolute");
   }
-  out.emplace_back("dashpot",
-                   sys.options().dashpot == dashpot_velocity::full ? "full" : "peculiar");
-  out.emplace_back("track_energy", sys.options().track_energy ? "true" : "false");
-  if constexpr (requires { sys.options().force_partitions; })
-    out.emplace_back("force_partitions", granum::detail::concat(sys.options().force_partitions));
+  if constexpr (requires { sys.options(); }) {
+    out.emplace_back("dashpot",
+                     sys.options().dashpot == dashpot_velocity::full ? "full" : "peculiar");
+    out.emplace_back("track_energy", sys.options().track_energy ? "true" : "false");
+    if constexpr (requires { sys.options().force_partitions; })
+      out.emplace_back("force_partitions", granum::detail::concat(sys.options().force_partitions));
+  }
+  if constexpr (requires { requires System::frictional; }) {
+    const auto& t = sys.tangential_law();
+    out.emplace_back("tangential", detail::type_name<typename System::tangential_law_type>());
+    if constexpr (requires { t.tangential_stiffness; })
+      out.emplace_back("tangential.stiffness", detail::exact_text(t.tangential_stiffness));
+    if constexpr (requires { t.effective_shear_modulus; })
+      out.emplace_back("tangential.shear_modulus", detail::exact_text(t.effective_shear_modulus));
+    out.emplace_back("tangential.damping", detail::exact_text(t.tangential_damping));
+    out.emplace_back("tangential.friction", detail::exact_text(t.friction_coefficient));
+    out.emplace_back("rolling", detail::type_name<typename System::rolling_type>());
+    if constexpr (System::resists_rolling) {
+      const auto& r = sys.rolling_resistance();
+      out.emplace_back("rolling.stiffness", detail::exact_text(r.stiffness()));
+      out.emplace_back("rolling.damping", detail::exact_text(r.damping()));
+      out.emplace_back("rolling.friction", detail::exact_text(r.coefficient()));
+    }
+    out.emplace_back("body", detail::type_name<typename System::body_type>());
+    out.emplace_back("walls", granum::detail::concat(sys.walls().size()));
+  }
   out.emplace_back("boundary", detail::type_name<typename System::boundary_type>());
   out.emplace_back("search", detail::type_name<typename System::search_type>());
   if constexpr (requires { sys.search().options().skin_fraction; }) {
@@ -648,6 +670,16 @@ std::vector<S> flatten(const std::vector<vec<S, D>>& x) {
   for (std::size_t i = 0; i < x.size(); ++i)
     for (int a = 0; a < D; ++a) out[i * D + a] = x[i][a];
   return out;
+}
+
+/// Angular velocities or torques as numbers: one per particle in 2D, three in 3D.
+template <class S, class A>
+std::vector<S> flatten_angular(const std::vector<A>& w) {
+  if constexpr (std::is_arithmetic_v<A>) {
+    return std::vector<S>(w.begin(), w.end());
+  } else {
+    return flatten<S, 3>(w);
+  }
 }
 
 template <class S, int D>
@@ -720,6 +752,120 @@ void get_search_state(const checkpoint& c, const std::string& prefix, std::size_
 /// Saves the system's state and the particles (in their current order) into sections
 /// PREFIX.parameters, PREFIX.particles.*, PREFIX.ledger, PREFIX.flows, PREFIX.counters,
 /// PREFIX.box and, for a Verlet list, PREFIX.list.* (docs/checkpoint.md).
+namespace detail {
+/// A frictional system's own sections: the particles' rotation, its ledger and flows beyond
+/// particle_system's, the contact histories, the walls' and the box ratio of statics.
+template <class System>
+void put_frictional_state(checkpoint& c, const System& sys, const typename System::particles_type& p,
+                          const typename System::state_type& s, const std::string& prefix) {
+  constexpr int D = System::dimension;
+  using S = typename System::scalar_type;
+  using contact = typename System::contact_state;
+  c.put_array<S>(prefix + ".particles.angular_velocities",
+                 flatten_angular<S>(p.angular_velocities()));
+  c.put_array<S>(prefix + ".particles.torques", flatten_angular<S>(p.torques()));
+  c.put_array<S>(prefix + ".particles.inverse_inertias", p.inverse_inertias());
+  c.put_array<double>(prefix + ".friction.ledger",
+                      {s.ledger.dissipated_friction, s.ledger.work_box, s.ledger.work_walls,
+                       s.ledger.work_body});
+  c.put_array<double>(prefix + ".friction.flows",
+                      {s.flows.walls, s.flows.body, s.flows.friction, s.previous_flows.walls,
+                       s.previous_flows.body, s.previous_flows.friction});
+  auto pack = [](const std::vector<contact>& states) {
+    std::vector<S> out(states.size() * contact::values);
+    for (std::size_t k = 0; k < states.size(); ++k) states[k].save(&out[k * contact::values]);
+    return out;
+  };
+  c.put_array<S>(prefix + ".friction.contacts", pack(s.contacts));
+  std::vector<S> walls;
+  std::vector<double> forces;
+  for (std::size_t w = 0; w < s.walls.size(); ++w) {
+    const auto packed = pack(s.walls[w]);
+    walls.insert(walls.end(), packed.begin(), packed.end());
+    for (int a = 0; a < D; ++a) forces.push_back(s.wall_forces[w][a]);
+  }
+  c.put_array<S>(prefix + ".friction.walls", walls);
+  c.put_array<double>(prefix + ".friction.wall_forces", forces);
+  std::vector<double> ratio(D);
+  for (int a = 0; a < D; ++a) ratio[std::size_t(a)] = s.static_ratio[a];
+  c.put_array<double>(prefix + ".friction.static_ratio", ratio);
+  (void)sys;
+}
+
+template <class System>
+void get_frictional_state(const checkpoint& c, typename System::particles_type& q,
+                          typename System::state_type& s, std::size_t walls,
+                          const std::string& prefix) {
+  constexpr int D = System::dimension;
+  constexpr std::size_t R = D == 2 ? 1 : 3;
+  using S = typename System::scalar_type;
+  using contact = typename System::contact_state;
+  const std::size_t n = q.size();
+  const auto omega = c.array<S>(prefix + ".particles.angular_velocities", n * R);
+  const auto torque = c.array<S>(prefix + ".particles.torques", n * R);
+  const auto inverse_inertia = c.array<S>(prefix + ".particles.inverse_inertias", n);
+  require_finite_values(c, prefix + ".particles.angular_velocities", omega);
+  require_finite_values(c, prefix + ".particles.torques", torque);
+  require_finite_values(c, prefix + ".particles.inverse_inertias", inverse_inertia);
+  for (std::size_t i = 0; i < n; ++i) {
+    if constexpr (D == 2) {
+      q.angular_velocities()[i] = omega[i];
+      q.torques()[i] = torque[i];
+    } else {
+      q.angular_velocities()[i] = vector_at<S, 3>(omega, i);
+      q.torques()[i] = vector_at<S, 3>(torque, i);
+    }
+    if (inverse_inertia[i] == S(0)) {
+      q.lock_rotation(i);
+    } else if (inverse_inertia[i] != q.inverse_inertias()[i]) {
+      c.refuse_section(prefix + ".particles.inverse_inertias",
+                       granum::detail::concat("gives particle ", q.ids()[i], " 1/I = ",
+                                              inverse_inertia[i], ", neither 0 (locked) nor ",
+                                              q.inverse_inertias()[i], " (its disk's or sphere's)"));
+    }
+  }
+  const auto ledger = c.array<double>(prefix + ".friction.ledger", 4);
+  const auto flows = c.array<double>(prefix + ".friction.flows", 6);
+  require_finite_values(c, prefix + ".friction.ledger", ledger);
+  require_finite_values(c, prefix + ".friction.flows", flows);
+  s.ledger.dissipated_friction = ledger[0];
+  s.ledger.work_box = ledger[1];
+  s.ledger.work_walls = ledger[2];
+  s.ledger.work_body = ledger[3];
+  s.flows.walls = flows[0];
+  s.flows.body = flows[1];
+  s.flows.friction = flows[2];
+  s.previous_flows.walls = flows[3];
+  s.previous_flows.body = flows[4];
+  s.previous_flows.friction = flows[5];
+  auto unpack = [&](const std::vector<S>& values, std::size_t first, std::size_t count) {
+    std::vector<contact> out(count);
+    for (std::size_t k = 0; k < count; ++k) out[k].load(&values[(first + k) * contact::values]);
+    return out;
+  };
+  const auto contacts = c.array<S>(prefix + ".friction.contacts");
+  require_finite_values(c, prefix + ".friction.contacts", contacts);
+  if (contacts.size() % contact::values != 0)
+    c.refuse_section(prefix + ".friction.contacts",
+                     granum::detail::concat("holds ", contacts.size(), " numbers, not a multiple of ",
+                                            contact::values));
+  s.contacts = unpack(contacts, 0, contacts.size() / contact::values);
+  const std::size_t per_wall = s.prepared_for ? n : 0;
+  const auto wall_values = c.array<S>(prefix + ".friction.walls", walls * per_wall * contact::values);
+  require_finite_values(c, prefix + ".friction.walls", wall_values);
+  const auto forces = c.array<double>(prefix + ".friction.wall_forces", walls * D);
+  require_finite_values(c, prefix + ".friction.wall_forces", forces);
+  s.walls.clear();
+  s.wall_forces.clear();
+  for (std::size_t w = 0; w < walls; ++w) {
+    s.walls.push_back(unpack(wall_values, w * per_wall, per_wall));
+    s.wall_forces.push_back(vector_at<double, D>(forces, w));
+  }
+  const auto ratio = c.array<double>(prefix + ".friction.static_ratio", D);
+  for (int a = 0; a < D; ++a) s.static_ratio[a] = ratio[std::size_t(a)];
+}
+}  // namespace detail
+
 template <class System>
 void save_system(checkpoint& c, const System& sys, const typename System::particles_type& p,
                  const std::string& prefix = "system") {
@@ -747,6 +893,8 @@ void save_system(checkpoint& c, const System& sys, const typename System::partic
     for (int a = 0; a < D; ++a) box.push_back((*v)[a]);
   c.put_array<double>(prefix + ".box", box);
   detail::put_search_state<D>(c, prefix, s.search);
+  if constexpr (requires { requires System::frictional; })
+    detail::put_frictional_state(c, sys, p, s, prefix);
 }
 
 /// Restores what save_system saved into sys (a freshly constructed system with the same
@@ -800,8 +948,13 @@ void restore_system(const checkpoint& c, System& sys, typename System::particles
   try {
     for (std::size_t i = 0; i < n; ++i) {
       if (ids[i] < 0) throw invalid_input(granum::detail::concat("particle id ", ids[i], " < 0"));
-      q.add(detail::vector_at<double, D>(x, i), radii[i], masses[i], detail::vector_at<S, D>(v, i),
-            ids[i]);
+      if constexpr (requires { requires System::frictional; }) {
+        q.add(detail::vector_at<double, D>(x, i), radii[i], masses[i],
+              detail::vector_at<S, D>(v, i), q.zero_angular(), ids[i]);  // ω follows
+      } else {
+        q.add(detail::vector_at<double, D>(x, i), radii[i], masses[i],
+              detail::vector_at<S, D>(v, i), ids[i]);
+      }
       q.forces()[i] = detail::vector_at<S, D>(f, i);
     }
   } catch (const granum::invalid_input& e) {
@@ -812,9 +965,16 @@ void restore_system(const checkpoint& c, System& sys, typename System::particles
   const auto flows = c.array<double>(prefix + ".flows", 6);
   detail::require_finite_values(c, prefix + ".ledger", ledger);
   detail::require_finite_values(c, prefix + ".flows", flows);
-  s.ledger = {ledger[0], ledger[1], ledger[2]};
-  s.flows = {flows[0], flows[1], flows[2], counters[2] == 1};
-  s.previous_flows = {flows[3], flows[4], flows[5], counters[3] == 1};
+  s.ledger.dissipated_dashpot = ledger[0];
+  s.ledger.dissipated_background = ledger[1];
+  s.ledger.work = ledger[2];
+  for (auto [f, first] : {std::pair(&s.flows, 0), std::pair(&s.previous_flows, 3)}) {
+    f->dashpot = flows[std::size_t(first)];
+    f->background = flows[std::size_t(first) + 1];
+    f->box = flows[std::size_t(first) + 2];
+  }
+  s.flows.excessive_overlap = counters[2] == 1;
+  s.previous_flows.excessive_overlap = counters[3] == 1;
   s.prepared_for = std::size_t(counters[1]);
   s.box.time = box[0];
   for (int a = 0; a < D; ++a) {
@@ -823,6 +983,8 @@ void restore_system(const checkpoint& c, System& sys, typename System::particles
     s.box.strain_rate[a] = box[1 + 2 * D + a];
   }
   detail::get_search_state<D>(c, prefix, n, s.search);
+  if constexpr (requires { requires System::frictional; })
+    detail::get_frictional_state<System>(c, q, s, sys.walls().size(), prefix);
   try {
     sys.restore(s, q);
   } catch (const granum::invalid_input& e) {

@@ -17,8 +17,15 @@
 // state, whose tangential histories are held while the minimiser runs and committed when it ends
 // (converged or not: the state the particles are left in). The box's deformation since the last
 // commit or dynamic step (advance_to under the affine drive: a strain step) loads the springs
-// as part of the increment.
+// as part of the increment. Sliding contacts make the forces non-conservative, and FIRE can
+// circle such an equilibrium without settling; an increment that has not converged after
+// frictional_split_iterations iterations (or that FIRE gives up as stuck) is therefore split: the
+// state reached is committed as a sub-increment (the sliding so far becomes history) and FIRE
+// starts again from it, until the criterion holds or criteria.max_iterations are spent. Only
+// such increments depend on FIRE's path; the result's message counts their sub-increments.
 
+#include <algorithm>
+#include <string>
 #include <type_traits>
 
 #include "granum/concepts/minimizer.hpp"
@@ -55,6 +62,9 @@ void wrap_into_box(System& sys, typename System::particles_type& p) {
   }
 }
 
+/// FIRE iterations after which a frictional increment is split (see the header).
+inline constexpr std::size_t frictional_split_iterations = 20000;
+
 template <class M, ForceSystem System>
 requires requires { requires System::frictional; }
 minimize_result minimize(System& sys, typename System::particles_type& p, const M& solver,
@@ -65,12 +75,32 @@ minimize_result minimize(System& sys, typename System::particles_type& p, const 
                 "relax it with fire or fire2, which need forces and torques only");
   static_assert(LandscapeMinimizer<M, frictional_landscape<System>>,
                 "granum::minimize: the solver does not model LandscapeMinimizer");
+  criteria.validate();
   sys.prepare(p);
   minimize_result r;
-  {
-    frictional_landscape<System> l(sys, p);
-    r = solver.run(l, criteria);
-    l.finish();
+  std::size_t iterations = 0, evaluations = 0, parts = 0;
+  do {
+    convergence part = criteria;
+    part.max_iterations = std::min(frictional_split_iterations, criteria.max_iterations - iterations);
+    {
+      frictional_landscape<System> l(sys, p);
+      r = solver.run(l, part);
+      l.finish();
+    }
+    ++parts;
+    iterations += r.iterations;
+    evaluations += r.force_evaluations;
+  } while (!r.converged() && r.status != run_status::diverged &&
+           iterations < criteria.max_iterations && r.iterations > 0);
+  r.iterations = iterations;
+  r.force_evaluations = evaluations;
+  if (parts > 1) {
+    const std::string what = granum::detail::concat("split into ", parts, " sub-increments");
+    r.message = r.message.empty() ? what : r.message + "; " + what;
+    if (!r.converged())
+      r.message = granum::detail::concat(r.solver, " reached ", iterations,
+                                         " iterations with residual ", r.residual,
+                                         " above the tolerance ", criteria.tolerance, "; ", what);
   }
   wrap_into_box(sys, p);
   return r;

@@ -69,17 +69,40 @@ class pair_history {
       ++kept;
     }
     values_ = std::move(values);
-    old_first_.resize(pairs);
-    old_second_.resize(pairs);
-    for (std::size_t k = 0; k < pairs; ++k) {
-      old_first_[k] = ids[first[k]];
-      old_second_[k] = ids[second[k]];
-    }
+    remember(table, ids);
     return kept;
   }
 
+  /// Sets the values of the table's pairs as carry() would have left them (a restored state:
+  /// values[k] is pair k's, with the table and ids as they were saved).
+  template <int D>
+  void assign(const pair_table<D>& table, std::span<const std::int64_t> ids, std::vector<H> values) {
+    if (values.size() != table.size())
+      throw invalid_input(detail::concat("pair_history: ", values.size(), " values for ",
+                                         table.size(), " pairs"));
+    for (std::size_t k = 0; k < table.size(); ++k) {
+      if (table.first()[k] >= ids.size() || table.second()[k] >= ids.size())
+        throw invalid_input(detail::concat("pair_history: pair ", k, " names a particle beyond ",
+                                           ids.size()));
+    }
+    values_ = std::move(values);
+    remember(table, ids);
+  }
+  const std::vector<H>& values() const noexcept { return values_; }
+
  private:
   static constexpr std::size_t missing = std::size_t(-1);
+
+  /// The pairs' ids, by which the next carry() finds them.
+  template <int D>
+  void remember(const pair_table<D>& table, std::span<const std::int64_t> ids) {
+    old_first_.resize(table.size());
+    old_second_.resize(table.size());
+    for (std::size_t k = 0; k < table.size(); ++k) {
+      old_first_[k] = ids[table.first()[k]];
+      old_second_[k] = ids[table.second()[k]];
+    }
+  }
 
   /// The new index of a particle id: an array for ids in [0, 4n), else a hash map.
   class index_by_id {
