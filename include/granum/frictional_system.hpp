@@ -451,19 +451,9 @@ class frictional_system {
     for (int a = 0; a < dimension; ++a)
       if (!(s.static_ratio[a] > 0) || !std::isfinite(s.static_ratio[a]))
         throw invalid_input("system state: a box ratio that is not positive and finite");
-    const auto box_before = box_.state();
-    box_.restore(s.box);
-    try {
-      if constexpr (std::same_as<search_state_type, stateless_search>) {
-        if (s.prepared_for != 0) search_.update(p, box_);
-      } else {
-        search_.restore(s.search, p);
-      }
+    detail::restore_box_and_search(box_, search_, s, p, [&] {
       contacts_.assign(pairs(), std::span<const std::int64_t>(p.ids()), s.contacts);
-    } catch (...) {
-      box_.restore(box_before);
-      throw;
-    }
+    });
     wall_states_ = s.walls;
     if (wall_states_.empty() && !walls_.empty()) wall_states_.resize(walls_.size());
     wall_forces_ = s.wall_forces;

@@ -186,6 +186,26 @@ vec<double, Box::dimension> move_box_checked(Box& box, const Search& search, dou
   return ratio;
 }
 
+/// Restores the box and the search from a system state s (its box, search and prepared_for)
+/// with the particles p, then calls then(); each restore checks before it changes anything, and
+/// a refused list state (or a then() that throws) puts the box back.
+template <class Box, class Search, class State, class Particles, class Then>
+void restore_box_and_search(Box& box, Search& search, const State& s, Particles& p, Then&& then) {
+  const auto box_before = box.state();
+  box.restore(s.box);
+  try {
+    if constexpr (requires { search.restore(s.search, p); }) {
+      search.restore(s.search, p);
+    } else {  // a search without state (all pairs): its table follows from the positions
+      if (s.prepared_for != 0) search.update(p, box);
+    }
+    then();
+  } catch (...) {
+    box.restore(box_before);
+    throw;
+  }
+}
+
 /// Turns a search's reordering of the particles on or off (searches that never reorder ignore
 /// it), and whether it is on.
 template <class Search>
@@ -549,19 +569,7 @@ class particle_system {
                      s.flows.dashpot, s.flows.background, s.flows.box, s.previous_flows.dashpot,
                      s.previous_flows.background, s.previous_flows.box})
       require_finite("system state: an energy ledger or flow entry", x);
-    // each restore checks before it changes anything; a refused list state puts the box back
-    const auto box_before = box_.state();
-    box_.restore(s.box);
-    try {
-      if constexpr (std::same_as<search_state_type, stateless_search>) {
-        if (s.prepared_for != 0) search_.update(p, box_);
-      } else {
-        search_.restore(s.search, p);
-      }
-    } catch (...) {
-      box_.restore(box_before);
-      throw;
-    }
+    detail::restore_box_and_search(box_, search_, s, p, [] {});
     ledger_ = s.ledger;
     flows_ = s.flows;
     previous_flows_ = s.previous_flows;

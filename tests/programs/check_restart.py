@@ -143,45 +143,31 @@ def main():
     else:
         print("skip  SIGINT: the run ended before the signal arrived")
 
+    def resumed(args, checkpoint_every, name, what):
+        """Two cycles at once, and one cycle checkpointed at checkpoint_every then resumed to two:
+        the same outputs byte for byte."""
+        whole_dir, part = path(name + "_whole"), path(name + "_part")
+        r = run(program, *args, "--cycles", "2", "--output", whole_dir, *quiet)
+        check(r.returncode == 0, f"{what}: the uninterrupted run exits 0 ({r.stderr.strip()[-200:]})")
+        r = run(program, *args, "--cycles", "1", "--checkpoint-every", checkpoint_every,
+                "--output", part, *quiet)
+        check(r.returncode == 0, f"{what}: checkpointed at {checkpoint_every} ({r.stderr.strip()[-200:]})")
+        r = run(program, *args, "--cycles", "2", "--output", part, "--restart",
+                os.path.join(part, "checkpoint.bin"), *quiet)
+        check(r.returncode == 0, f"{what}: the restart exits 0 ({r.stderr.strip()[-200:]})")
+        same_outputs(whole_dir, part, f"{what} resumed at {checkpoint_every}")
+
     # 5. a static solver, checkpointed at strain step 13 of 20 (after the reversal at 10)
     statics = ("--particles", "150", "--amplitude", "0.005", "--solver", "fire",
                "--strain-steps-per-cycle", "20", "--seed", "3")
-    swhole, spart = path("static_whole"), path("static_part")
-    r = run(program, *statics, "--cycles", "2", "--output", swhole, *quiet)
-    check(r.returncode == 0, f"static run exits 0 ({r.stderr.strip()[-200:]})")
-    r = run(program, *statics, "--cycles", "1", "--checkpoint-every", "13", "--output", spart,
-            *quiet)
-    check(r.returncode == 0, f"static run checkpointed at step 13 ({r.stderr.strip()[-200:]})")
-    r = run(program, *statics, "--cycles", "2", "--output", spart, "--restart",
-            os.path.join(spart, "checkpoint.bin"), *quiet)
-    check(r.returncode == 0, f"static restart exits 0 ({r.stderr.strip()[-200:]})")
-    same_outputs(swhole, spart, "--solver fire resumed at strain step 13")
+    resumed(statics, "13", "static", "--solver fire")
 
     # 6. friction (μ = 0.5): the dynamics checkpointed at step 2900 (after the reversal), and
-    # FIRE 2.0's quasi-static steps at strain step 13 of 20, each resumed to the end
-    fbase = base + ("--friction", "0.5")
-    fwhole, fpart = path("friction_whole"), path("friction_part")
-    r = run(program, *fbase, "--cycles", "2", "--output", fwhole, *quiet)
-    check(r.returncode == 0, f"frictional run exits 0 ({r.stderr.strip()[-200:]})")
-    r = run(program, *fbase, "--cycles", "1", "--checkpoint-every", "2900", "--output", fpart,
-            *quiet)
-    check(r.returncode == 0, f"frictional run checkpointed at step 2900 ({r.stderr.strip()[-200:]})")
-    r = run(program, *fbase, "--cycles", "2", "--output", fpart, "--restart",
-            os.path.join(fpart, "checkpoint.bin"), *quiet)
-    check(r.returncode == 0, f"frictional restart exits 0 ({r.stderr.strip()[-200:]})")
-    same_outputs(fwhole, fpart, "--friction 0.5 resumed at step 2900")
-    fstatics = ("--particles", "150", "--amplitude", "0.005", "--solver", "fire2", "--friction",
-                "0.5", "--strain-steps-per-cycle", "20", "--seed", "3")
-    fswhole, fspart = path("friction_static_whole"), path("friction_static_part")
-    r = run(program, *fstatics, "--cycles", "2", "--output", fswhole, *quiet)
-    check(r.returncode == 0, f"frictional static run exits 0 ({r.stderr.strip()[-200:]})")
-    r = run(program, *fstatics, "--cycles", "1", "--checkpoint-every", "13", "--output", fspart,
-            *quiet)
-    check(r.returncode == 0, f"frictional static run checkpointed at step 13 ({r.stderr.strip()[-200:]})")
-    r = run(program, *fstatics, "--cycles", "2", "--output", fspart, "--restart",
-            os.path.join(fspart, "checkpoint.bin"), *quiet)
-    check(r.returncode == 0, f"frictional static restart exits 0 ({r.stderr.strip()[-200:]})")
-    same_outputs(fswhole, fspart, "--friction 0.5 --solver fire2 resumed at strain step 13")
+    # FIRE 2.0's quasi-static steps at strain step 13 of 20
+    resumed(base + ("--friction", "0.5"), "2900", "friction", "--friction 0.5")
+    resumed(("--particles", "150", "--amplitude", "0.005", "--solver", "fire2", "--friction", "0.5",
+             "--strain-steps-per-cycle", "20", "--seed", "3"), "13", "friction_static",
+            "--friction 0.5 --solver fire2")
 
     # 7. 2000 disks (a jittered 50 x 40 lattice of overlapping disks of radius 5 to 6 mm, a file
     # rather than a prepared packing, to keep the test fast): the force loop on two threads
