@@ -18,6 +18,7 @@
 #include <granum/run/checkpoint.hpp>
 #include <granum/run/cycles.hpp>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -55,10 +56,36 @@ struct config {
   std::string drive = "affine", friction_frame = "affine", dashpot = "full";
   std::string third_axis = "fixed";  // 3D pure shear: L_z fixed, or sharing L_y's compensation
   io::parameter_list flags;  // every flag's value but --restart's, for the checkpoint
-  bool moduli = false, quiet = false, untracked = false, no_plots = false;
+  bool moduli = false, quiet = false, untracked = false, no_plots = false, seed_study = false;
+  std::vector<std::string> preset_overrides;  // flags given beside --seed-study
   bool statics() const { return solver != "verlet"; }
   bool frictional() const { return friction >= 0; }
 };
+
+/// --seed-study: the seed's full-size study (Krijgsman, Magnanimo and Luding 2013: 10 000 disks,
+/// 200 cycles) at the setting that comes closest to its figure 3 in docs/fidelity.md (the wall-law
+/// amplitude g = 0.01, the slides' 1 % law; granum's default rate I = 1e-3), checkpointed so that
+/// the hours it takes can be run in pieces. Flags given beside it override its values.
+struct seed_study_preset {
+  std::size_t particles = 10000, cycles = 200, checkpoint_every = 1000000;
+  double amplitude = 0.01, inertial_number = 1e-3;
+  std::string profile = "one-sided";
+
+  std::string text() const {
+    return granum::detail::concat(particles, " disks, ", cycles, " cycles, --amplitude ", amplitude,
+                                  " (", profile, "), --inertial-number ", inertial_number,
+                                  ", --checkpoint-every ", checkpoint_every);
+  }
+  io::json description() const {
+    return {{"particles", particles},   {"cycles", cycles},
+            {"amplitude", amplitude},   {"inertial_number", inertial_number},
+            {"profile", profile},       {"checkpoint_every", checkpoint_every}};
+  }
+};
+/// The flags whose values the preset sets; one given beside it is recorded as an override.
+constexpr std::array<const char*, 7> seed_study_flags = {
+    "--particles", "--cycles",  "--amplitude",       "--inertial-number",
+    "--steps-per-cycle", "--profile", "--checkpoint-every"};
 
 config parse(int argc, char** argv) {
   config c;
@@ -164,7 +191,22 @@ config parse(int argc, char** argv) {
   cl.text("--restart", c.restart,
           "resume from this checkpoint, the outputs cut back to it; flags as the run's but "
           "--threads, --quiet, --no-plots, --checkpoint-every, --cycles", "none");
+  const seed_study_preset preset;
+  cl.flag("--seed-study", c.seed_study,
+          "the seed's full-size study, the setting closest to its figure 3 (docs/fidelity.md): " +
+              preset.text() + "; flags given beside it override these");
   if (!cl.parse(argc, argv)) std::exit(0);
+  if (c.seed_study) {  // before the flags are recorded, so that a restart checks the preset's
+    for (const std::string flag : seed_study_flags)
+      if (cl.given(flag)) c.preset_overrides.push_back(flag);
+    if (!cl.given("--particles")) o.particles = preset.particles;
+    if (!cl.given("--cycles")) c.cycles = preset.cycles;
+    if (!cl.given("--amplitude")) c.amplitude = preset.amplitude;
+    if (!cl.given("--inertial-number") && !cl.given("--steps-per-cycle"))
+      c.inertial_number = preset.inertial_number;
+    if (!cl.given("--profile")) c.profile = preset.profile;
+    if (!cl.given("--checkpoint-every")) c.checkpoint_every = preset.checkpoint_every;
+  }
   c.flags = cl.values({"--restart"});
 
   if (!cl.given("--phi")) o.packing_fraction = c.dimension == 2 ? 0.85 : 0.68;
@@ -385,6 +427,10 @@ int run(const config& c) {
     lengths = file.box_lengths;
     summary["packing"]["source"] = c.input;
   } else {
+    if (c.seed_study)
+      std::cerr << "seed study: " << o.particles << " disks, " << c.cycles << " cycles, g = "
+                << c.amplitude << ", I = " << c.inertial_number
+                << " (docs/fidelity.md); the cost estimate follows the preparation\n";
     if (!c.quiet)
       std::cerr << "preparing " << o.particles << " particles at φ = " << o.packing_fraction
                 << " ...\n";
@@ -462,7 +508,7 @@ int run(const config& c) {
                       : time_dynamics(trial, p, dt, left);
     }
     summary["cost_estimate"] = e.description(c.statics(), p.size());
-    if (!c.quiet) std::cerr << e.text(c.statics(), p.size()) << '\n';
+    if (!c.quiet || c.seed_study) std::cerr << e.text(c.statics(), p.size()) << '\n';
   }
   // the input and the protocol are valid: only now is anything written
   output_directory out = saved ? output_directory(c.output, load_output_lengths(*saved, c.output))
@@ -557,6 +603,10 @@ int run(const config& c) {
                  {"friction", c.frictional() ? io::json(c.friction) : io::json("none")},
                  {"relaxation_threshold", o.relaxation_threshold},
                  {"input", c.input}});
+  if (c.seed_study)
+    summary["preset"] = {{"name", "seed-study"},
+                         {"values", seed_study_preset{}.description()},
+                         {"overridden", c.preset_overrides}};
   summary["build"] = io::build_description();
   if (writer.signal) result.message = writer.interruption();
   summary.update(io::run_outcome(result, p.size(), shear_wall, c.statics(),

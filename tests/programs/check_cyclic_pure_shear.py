@@ -348,6 +348,55 @@ def main():
         check((r.returncode == 64) == (needle.startswith("--") or needle in ("unknown flag", "multiple", "double")),
               f"{' '.join(args)}: exit status {r.returncode}")
 
+    # --seed-study: the seed's full-size study, with the values documented in the README and in
+    # --help; run at 150 disks and one cycle (--particles and --cycles override the preset), its
+    # other parameters are the preset's, and it runs what the same flags given one by one run
+    preset = {"particles": 10000, "cycles": 200, "amplitude": 0.01, "inertial_number": 1e-3,
+              "profile": "one-sided", "checkpoint_every": 1000000}
+    documented = ("10000 disks, 200 cycles, --amplitude 0.01 (one-sided), --inertial-number "
+                  "0.001, --checkpoint-every 1000000")
+    help_text = " ".join(run(program, "--help").stdout.split())
+    check(documented in help_text, f"--help documents the preset: {documented}")
+    readme = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "README.md")
+    readme_text = " ".join(open(readme).read().split())
+    check("--seed-study" in readme_text and all(
+        v in readme_text for v in ("10 000 disks", "200 cycles", "g = 0.01", "I = 1e-3",
+                                   "--checkpoint-every 1000000")),
+          "the README documents --seed-study: 10 000 disks, 200 cycles, g = 0.01, I = 1e-3, "
+          "--checkpoint-every 1000000")
+    study = os.path.join(scratch, "seed_study")
+    r = run(program, "--seed-study", "--particles", "150", "--cycles", "1", "--samples-per-cycle",
+            "40", "--output", study, "--quiet", "--no-plots", "--threads", "1")
+    check(r.returncode == 0, f"--seed-study --particles 150 --cycles 1 exits 0 ({r.stderr.strip()[-200:]})")
+    s = json.load(open(os.path.join(study, "summary.json"))) if r.returncode == 0 else {}
+    record, params = s.get("preset", {}), s.get("parameters", {})
+    check(record.get("name") == "seed-study" and record.get("values") == preset
+          and sorted(record.get("overridden", [])) == ["--cycles", "--particles"],
+          f"summary.json records the preset {record.get('values')} and its overrides "
+          f"{record.get('overridden')}")
+    check(params.get("amplitude") == preset["amplitude"]
+          and params.get("inertial_number_target") == preset["inertial_number"]
+          and params.get("profile") == preset["profile"] and params.get("particles") == 150
+          and params.get("cycles") == 1 and params.get("drive") == "affine"
+          and params.get("background_friction_frame") == "affine"
+          and params.get("dashpot_velocity") == "full",
+          f"the run's parameters are the preset's (g {params.get('amplitude')}, I "
+          f"{params.get('inertial_number_target')}, {params.get('profile')}) with 150 disks, 1 cycle")
+    lines = r.stderr.splitlines()
+    told = [i for i, line in enumerate(lines) if line.startswith("seed study: ")]
+    costed = [i for i, line in enumerate(lines) if line.startswith("cost estimate: ")]
+    check(len(told) == 1 and len(costed) == 1 and told[0] < costed[0],
+          "--seed-study says what it runs, then its cost estimate, before the shear (under --quiet)")
+    explicit = os.path.join(scratch, "seed_study_explicit")
+    r = run(program, "--particles", "150", "--cycles", "1", "--samples-per-cycle", "40",
+            "--amplitude", "0.01", "--inertial-number", "1e-3", "--profile", "one-sided",
+            "--output", explicit, "--quiet", "--no-plots", "--threads", "1")
+    e = json.load(open(os.path.join(explicit, "summary.json"))) if r.returncode == 0 else {}
+    check(s and e and e["parameters"]["steps_per_cycle"] == params["steps_per_cycle"]
+          and open(os.path.join(explicit, "cycles.csv")).read()
+          == open(os.path.join(study, "cycles.csv")).read(),
+          "--seed-study runs what its flags given one by one run (steps per cycle, cycles.csv)")
+
     # hostile packing files: refused with the file, the line and the reason, and nothing written
     hostile = os.path.join(scratch, "hostile")
     os.makedirs(os.path.join(hostile, "a_directory.csv"))
