@@ -17,7 +17,7 @@ markdown table row per fit. The fits of docs/fidelity.md:
   python3 benchmarks/studies/figure3_fit.py --run study-out/N2000_s2/g0.01_one-sided_default_I0.001_c200 --name g0.01_s2
 
 usage: figure3_fit.py --run DIR --name NAME [--last 50] [--output docs/fidelity/fit]
-                      [--program build/examples/fit_constitutive_model]
+                      [--program build/examples/fit_constitutive_model] [--report]
 """
 import argparse
 import csv
@@ -35,7 +35,10 @@ def cycle_starts(run):
         return [float(r["p"]) for r in csv.DictReader(f)]
 
 
-def fit(program, run, output, flags):
+def fit(program, run, output, flags, report=False):
+    if report:  # the fit as it was written
+        with open(os.path.join(output, "fit.json")) as f:
+            return json.load(f), "(reported)"
     os.makedirs(output, exist_ok=True)
     command = [program, "--trace", os.path.join(run, "trace.csv"), "--output", output, *flags]
     result = subprocess.run(command, capture_output=True, text=True)
@@ -56,7 +59,9 @@ def row(name, how, j, cycles):
     def cell(key):
         if key in held:
             return f"{p[key]:.4g} (held)"
-        text = f"{p[key]:.4g} ± {u.get(key, float('nan')):.2g}"
+        if u.get(key) is None:  # listed as unidentifiable: no uncertainty
+            return f"{p[key]:.3g} (unidentifiable)"
+        text = f"{p[key]:.4g} ± {u[key]:.2g}"
         return text + (" (tied)" if key in tied else "")
 
     r = j["residual"]
@@ -74,6 +79,8 @@ def main():
     parser.add_argument("--output", default=os.path.join(ROOT, "docs", "fidelity", "fit"))
     parser.add_argument("--program",
                         default=os.path.join(ROOT, "build", "examples", "fit_constitutive_model"))
+    parser.add_argument("--report", action="store_true",
+                        help="fit nothing: tabulate the fits already in OUTPUT")
     args = parser.parse_args()
     p = cycle_starts(args.run)
     cycles = len(p) - 1
@@ -83,10 +90,11 @@ def main():
     limit_fit, limit_command = fit(
         args.program, args.run, os.path.join(args.output, f"{args.name}_limit"),
         ["--cycles", f"{cycles - args.last}:{cycles - 1}", "--sigma-steady", f"{limit:.6g}",
-         "--fix", "sigma_steady"])
+         "--fix", "sigma_steady"], args.report)
     run_fit, run_command = fit(
         args.program, args.run, os.path.join(args.output, f"{args.name}_run"),
-        ["--sigma0", f"{p[0]:.6g}", "--tau0", "0", "--A0", "0", "--fix", "sigma0,tau0,A0"])
+        ["--sigma0", f"{p[0]:.6g}", "--tau0", "0", "--A0", "0", "--fix", "sigma0,tau0,A0"],
+        args.report)
     print(f"# {limit_command}\n# {run_command}")
     print(row(args.name, "limit cycles", limit_fit, cycles))
     print(row(args.name, "whole run", run_fit, cycles))
