@@ -69,10 +69,16 @@ if(GRANUM_BUILD_EXAMPLES)
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/programs/check_restart.py
             $<TARGET_FILE:cyclic_pure_shear> ${CMAKE_CURRENT_BINARY_DIR}/restart-runs)
   # the figure-3 study tool at 60 disks (a few seconds); skipped without numpy and matplotlib
+  # and the model fit of a study's run (figure3_fit.py), when fit_constitutive_model is built
+  set(granum_figure3_fit)
+  if(TARGET fit_constitutive_model)
+    set(granum_figure3_fit ${PROJECT_SOURCE_DIR}/benchmarks/studies/figure3_fit.py
+                           $<TARGET_FILE:fit_constitutive_model>)
+  endif()
   add_test(NAME figure3_study_smoke
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/programs/check_figure3.py
             $<TARGET_FILE:cyclic_pure_shear> ${PROJECT_SOURCE_DIR}/benchmarks/studies/figure3.py
-            ${CMAKE_CURRENT_BINARY_DIR}/figure3-smoke)
+            ${CMAKE_CURRENT_BINARY_DIR}/figure3-smoke ${granum_figure3_fit})
   set_tests_properties(figure3_study_smoke PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 

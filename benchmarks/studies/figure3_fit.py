@@ -86,7 +86,8 @@ def main():
     cycles = len(p) - 1
     if cycles < args.last or args.last < 3:
         sys.exit(f"figure3_fit.py: {args.run} has {cycles} cycles; --last needs 3 to {cycles}")
-    limit = sum(p[-10:]) / len(p[-10:])
+    tail = p[max(1, len(p) - 10):]  # the last 10 cycle starts, as figure3.py takes the limit
+    limit = sum(tail) / len(tail)
     limit_fit, limit_command = fit(
         args.program, args.run, os.path.join(args.output, f"{args.name}_limit"),
         ["--cycles", f"{cycles - args.last}:{cycles - 1}", "--sigma-steady", f"{limit:.6g}",

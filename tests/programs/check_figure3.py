@@ -3,11 +3,14 @@
 
 Runs a two-setting drive study of 60 disks, 3 cycles, and checks the CSV (columns, one row per
 run, p0 and the limit as the run's cycles.csv gives them), the PNG, and that a second invocation
-reuses every finished run instead of running it again. Exits 77 (skipped) when no interpreter
-with numpy and matplotlib is found.
+reuses every finished run instead of running it again; given the fit tool and
+fit_constitutive_model, fits the model to one of the runs both ways (figure3_fit.py) and checks
+what each fit holds, ties and writes. Exits 77 (skipped) when no interpreter with numpy and
+matplotlib is found.
 
-usage: check_figure3.py PROGRAM FIGURE3_PY SCRATCH_DIR
+usage: check_figure3.py PROGRAM FIGURE3_PY SCRATCH_DIR [FIGURE3_FIT_PY FIT_PROGRAM]
 """
+import json
 import csv
 import os
 import shutil
@@ -31,6 +34,51 @@ def plotting_python():
                                         capture_output=True).returncode == 0:
             return candidate
     return None
+
+
+def check_fit(python, fit_tool, fit_program, row, tool, scratch):
+    """figure3_fit.py on one smoke run: the limit-cycle fit over its last 3 cycles holds
+    sigma_steady at the mean of the cycle starts after the first (its last ten); the whole-run
+    fit holds the isotropic start (sigma0 = p0, tau0 = A0 = 0); both tie beta_A to
+    2G/(sigma_steady s_max) (eq. 12) and write fit.json and the two overlay PNGs, not the curve."""
+    run_dir = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
+        os.path.abspath(tool)))), row["run"])
+    with open(os.path.join(run_dir, "cycles.csv"), newline="") as f:
+        p = [float(c["p"]) for c in csv.DictReader(f)]
+    output = os.path.join(scratch, "fit")
+    r = subprocess.run([python, fit_tool, "--run", run_dir, "--name", "smoke", "--last", "3",
+                        "--output", output, "--program", fit_program],
+                       capture_output=True, text=True)
+    table = [line for line in r.stdout.splitlines() if line.startswith("| smoke |")]
+    check(r.returncode == 0 and len(table) == 2,
+          f"figure3_fit.py fits the run both ways, one table row each ({r.stderr.strip()[-300:]})")
+    fits = {}
+    for way in ("limit", "run"):
+        directory = os.path.join(output, f"smoke_{way}")
+        try:
+            with open(os.path.join(directory, "fit.json")) as f:
+                fits[way] = json.load(f)
+        except (OSError, ValueError):
+            fits[way] = {"parameters": {}, "held": [], "cycles": []}
+        pngs = all(open(os.path.join(directory, n), "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+                   for n in ("fit_cycle.png", "fit_pressure_per_cycle.png")
+                   if os.path.exists(os.path.join(directory, n)))
+        check(pngs and os.path.exists(os.path.join(directory, "fit_cycle.png"))
+              and not os.path.exists(os.path.join(directory, "fit_curve.csv")),
+              f"{way} fit: fit.json and the overlay PNGs, without fit_curve.csv")
+        q = fits[way]["parameters"]
+        tie = 2 * q.get("G", 0) / (q.get("sigma_steady", 1) * q.get("s_max", 1)) if q else 0
+        check(q and abs(q["beta_A"] - tie) <= 1e-9 * tie,
+              f"{way} fit: beta_A = 2G/(sigma_steady s_max) = {tie:.6g} (eq. 12)")
+    limit = sum(p[1:]) / len(p[1:])
+    q, held = fits["limit"]["parameters"], fits["limit"]["held"]
+    check(held == ["sigma_steady"] and abs(q.get("sigma_steady", 0) - limit) <= 1e-5 * limit
+          and fits["limit"]["cycles"] == [0, 2],
+          f"limit fit: cycles 0-2, sigma_steady held at the limit {limit:.6g}")
+    q, held = fits["run"]["parameters"], fits["run"]["held"]
+    check(sorted(held) == ["A0", "sigma0", "tau0"] and q.get("tau0") == 0 and q.get("A0") == 0
+          and abs(q.get("sigma0", 0) - p[0]) <= 1e-5 * p[0],
+          f"whole-run fit: the isotropic start held (sigma0 = p0 = {p[0]:.6g}, tau0 = A0 = 0)")
 
 
 def main():
@@ -74,6 +122,8 @@ def main():
     r = subprocess.run(command, capture_output=True, text=True)
     check(r.returncode == 0 and "0 run, 0 resumed, 2 reused" in r.stdout,
           f"a second invocation reuses the finished runs ({r.stdout.strip()[-80:]})")
+    if len(sys.argv) >= 6:
+        check_fit(python, sys.argv[4], sys.argv[5], rows[0], tool, scratch)
     r = subprocess.run([python, tool, "--smoke", "--factor", "drive", "--values", "sideways",
                         "--program", program, "--work", scratch, "--output", scratch],
                        capture_output=True, text=True)
