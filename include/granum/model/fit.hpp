@@ -510,7 +510,12 @@ fit_result fit(const std::vector<trace_data>& traces, const fit_options& options
     Eigen::VectorXd gradient(static_cast<Eigen::Index>(fit.free.size()));
     for (std::size_t k = 0; k < fit.free.size(); ++k) {
       const std::size_t i = fit.free[k];
-      const double h = 1e-6 * std::max(std::abs(best[i]), 1e-12);
+      // a central difference that stays inside the parameter's bounds (a rate fitted to ~0 sits
+      // just above its lower bound of 0)
+      const fit_parameter& q = table[i];
+      double h = 1e-6 * std::max(std::abs(best[i]), 1e-12);
+      if (std::isfinite(q.lower)) h = std::min(h, 0.5 * (best[i] - q.lower));
+      if (std::isfinite(q.upper)) h = std::min(h, 0.5 * (q.upper - best[i]));
       std::vector<double> up = best, down = best;
       up[i] += h;
       down[i] -= h;
