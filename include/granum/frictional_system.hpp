@@ -455,7 +455,6 @@ class frictional_system {
       contacts_.assign(pairs(), std::span<const std::int64_t>(p.ids()), s.contacts);
     });
     wall_states_ = s.walls;
-    if (wall_states_.empty() && !walls_.empty()) wall_states_.resize(walls_.size());
     wall_forces_ = s.wall_forces;
     ledger_ = s.ledger;
     flows_ = s.flows;
