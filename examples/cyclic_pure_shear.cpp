@@ -56,6 +56,8 @@ struct config {
   std::string drive = "affine", friction_frame = "affine", dashpot = "full";
   std::string third_axis = "fixed";  // 3D pure shear: L_z fixed, or sharing L_y's compensation
   io::parameter_list flags;  // every flag's value but --restart's, for the checkpoint
+  io::parameter_list flag_defaults;  // the same flags at their defaults: a flag the checkpoint
+                                     // lacks (added since) resumes at its default
   bool moduli = false, quiet = false, untracked = false, no_plots = false, seed_study = false;
   std::vector<std::string> preset_overrides;  // flags given beside --seed-study
   bool statics() const { return solver != "verlet"; }
@@ -196,6 +198,7 @@ config parse(int argc, char** argv) {
   cl.flag("--seed-study", c.seed_study,
           "the seed's full-size study, the setting closest to its figure 3 (docs/fidelity.md): " +
               preset.text() + "; flags given beside it override these");
+  c.flag_defaults = cl.defaults({"--restart"});
   if (!cl.parse(argc, argv)) std::exit(0);
   if (c.seed_study) {  // before the flags are recorded, so that a restart checks the preset's
     for (const std::string flag : seed_study_flags)
@@ -403,7 +406,8 @@ int run(const config& c) {
   if (!c.restart.empty())
     saved = load_for_restart(
         c.restart, c.flags,
-        {"--threads", "--quiet", "--no-plots", "--checkpoint-every", "--cycles"}, "flag");
+        {"--threads", "--quiet", "--no-plots", "--checkpoint-every", "--cycles"}, "flag",
+        c.flag_defaults);
 
   // 1. the packing (a restart: the particles come with the system's state below); a frictional
   // run's particles turn
@@ -503,9 +507,11 @@ int run(const config& c) {
     }
   };
 
-  // what the shear will cost, timed on copies before anything is written
+  // what the shear will cost, timed on copies before anything is written; a restored system is
+  // copied with its list, since its particles may lie a skin's drift outside [0, L) until the
+  // next rebuild wraps them
   {
-    auto trial = make_system(sys.boundary());
+    auto trial = sys;
     const std::size_t total = granum::detail::total_steps(steps_per_cycle, c.cycles),
                       left = total - std::min(total, saved ? state.step : 0);
     cost_estimate e;

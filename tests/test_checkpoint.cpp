@@ -564,6 +564,14 @@ TEST_CASE("check_parameters names the first conflicting parameter") {
       io::check_parameters(saved, {{"particles", "1000"}, {"cycles", "2"}, {"seed", "1"}},
                            {"threads"}),
       doctest::Contains("'seed' is '1' here but missing from the checkpoint"), invalid_input);
+  // a parameter added since the checkpoint was written resumes at its default, and only there
+  const io::parameter_list defaults{{"seed", "1"}, {"threads", "1"}};
+  CHECK_NOTHROW(io::check_parameters(
+      saved, {{"particles", "1000"}, {"cycles", "2"}, {"seed", "1"}}, {"threads"}, "flag", defaults));
+  CHECK_THROWS_WITH_AS(
+      io::check_parameters(saved, {{"particles", "1000"}, {"cycles", "2"}, {"seed", "2"}},
+                           {"threads"}, "flag", defaults),
+      doctest::Contains("flag 'seed' is '2' here but missing from the checkpoint"), invalid_input);
 }
 
 namespace {

@@ -203,14 +203,29 @@ class command_line {
   /// as given, otherwise its default (the bound variable's value now); a switch "true"/"false".
   std::vector<std::pair<std::string, std::string>> values(
       const std::vector<std::string>& skip = {}) {
+    return recorded(skip, true);
+  }
+  /// Every flag but --help and those in `skip`, with its default as values() writes it: call it
+  /// before parse(), while the bound variables still hold their defaults.
+  std::vector<std::pair<std::string, std::string>> defaults(
+      const std::vector<std::string>& skip = {}) {
+    return recorded(skip, false);
+  }
+
+  std::string help() const { return app_.help(); }
+  CLI::App& app() { return app_; }
+
+ private:
+  std::vector<std::pair<std::string, std::string>> recorded(const std::vector<std::string>& skip,
+                                                            bool given) {
     std::vector<std::pair<std::string, std::string>> out;
     for (CLI::Option* o : app_.get_options()) {
       const std::string name = o->get_name();
       if (name == "--help" || std::find(skip.begin(), skip.end(), name) != skip.end()) continue;
       std::string value;
       if (o->get_type_size() == 0)
-        value = o->count() > 0 ? "true" : "false";
-      else if (o->count() > 0)
+        value = given && o->count() > 0 ? "true" : "false";
+      else if (given && o->count() > 0)
         value = o->results().back();
       else
         value = o->capture_default_str()->get_default_str();
@@ -219,10 +234,6 @@ class command_line {
     return out;
   }
 
-  std::string help() const { return app_.help(); }
-  CLI::App& app() { return app_; }
-
- private:
   /// Appends "(default: ...)" to the flag's help: `default_text`, or the bound value's.
   CLI::Option* finish(CLI::Option* o, const std::string& default_text) {
     std::string shown = default_text;

@@ -557,9 +557,13 @@ class checkpoint {
 /// Refuses the first parameter of `current` that `saved` lacks or gives another value, then the
 /// first of `saved` that `current` lacks, except those named in may_differ; `what` names the
 /// list in the message ("checkpoint parameter 'cycles' is '2' in the checkpoint but '3' here").
+/// A parameter that `saved` lacks is accepted when `defaults` holds it with the value it has here:
+/// a parameter added after the checkpoint was written, left at the default that keeps the older
+/// behaviour, does not stop the older run from resuming.
 inline void check_parameters(const parameter_list& saved, const parameter_list& current,
                              std::initializer_list<std::string_view> may_differ = {},
-                             std::string_view what = "checkpoint parameter") {
+                             std::string_view what = "checkpoint parameter",
+                             const parameter_list& defaults = {}) {
   auto exempt = [&](const std::string& name) {
     return std::find(may_differ.begin(), may_differ.end(), name) != may_differ.end();
   };
@@ -571,9 +575,11 @@ inline void check_parameters(const parameter_list& saved, const parameter_list& 
   for (const auto& [name, value] : current) {
     if (exempt(name)) continue;
     const std::string* old = lookup(saved, name);
-    if (!old)
+    if (!old) {
+      if (const std::string* d = lookup(defaults, name); d && *d == value) continue;
       throw invalid_input(granum::detail::concat(what, " '", name, "' is '", value,
                                                  "' here but missing from the checkpoint"));
+    }
     if (*old != value)
       throw invalid_input(granum::detail::concat(what, " '", name, "' is '", *old,
                                                  "' in the checkpoint but '", value, "' here"));
