@@ -1,16 +1,25 @@
 // Threads change nothing: the step (one parallel region: kick, drift, box, list, forces, kick)
-// gives bit-identical positions, velocities, forces and energy ledger for 1, 2 and 3 threads, with
+// gives bit-identical positions, velocities, forces and energy ledger for 1, 2 and 3 threads, and
+// so do the observers' contact sums (stress, fabric, E_pot), with
 // background friction in every frame and both drives. Without OpenMP the thread option is accepted
 // and the run is serial, with the same bits.
 #include <doctest/doctest.h>
 
 #include <cmath>
+#include <tuple>
 
 #include "support.hpp"
 
 using namespace granum;
 
 namespace {
+/// The observers' contact sums of one run.
+struct observed {
+  mat<double, 2> stress;
+  observe::fabric_measure<2> fabric;
+  double potential;
+};
+
 template <class Drive>
 void compare_threads(damping::reference_frame frame) {
   constexpr int D = 2;
@@ -29,11 +38,34 @@ void compare_threads(damping::reference_frame frame) {
                                 damping::background_friction<double>(0.01, frame), o);
     const auto r = integrate_steps(velocity_verlet{}, sys, p, 1e-5, 200);
     REQUIRE(r.ok());
-    return std::make_pair(p, sys.ledger());
+    // the observers' sums (reduce_contacts) at this thread count
+    const observed seen{observe::stress(sys, p), observe::fabric(sys, p),
+                        sys.potential_energy(p)};
+    // against one serial pass in the table's order: the same contacts, sums equal to rounding
+    mat<double, D> sigma = mat<double, D>::Zero();
+    double energy = 0;
+    std::size_t contacts = 0;
+    sys.for_each_contact(p, [&](const auto& c) {
+      sigma += c.force_vector() * c.branch.transpose();
+      energy += c.energy;
+      ++contacts;
+    });
+    sigma /= sys.boundary().volume();
+    CHECK(seen.fabric.contacts == contacts);
+    CHECK(std::abs(seen.potential - energy) <= 1e-12 * energy);
+    CHECK((observe::stress(sys, p, false) - sigma).norm() <= 1e-12 * sigma.norm());
+    return std::make_tuple(p, sys.ledger(), seen);
   };
-  const auto [serial, serial_ledger] = run(1);
+  const auto [serial, serial_ledger, serial_seen] = run(1);
+  CHECK(serial_seen.fabric.contacts > serial.size());
   for (int threads : {2, 3}) {
-    const auto [threaded, threaded_ledger] = run(threads);
+    const auto [threaded, threaded_ledger, threaded_seen] = run(threads);
+    CHECK(threaded_seen.stress == serial_seen.stress);
+    CHECK(threaded_seen.fabric.tensor == serial_seen.fabric.tensor);
+    CHECK(threaded_seen.fabric.rattlers == serial_seen.fabric.rattlers);
+    CHECK(threaded_seen.fabric.coordination_without_rattlers ==
+          serial_seen.fabric.coordination_without_rattlers);
+    CHECK(threaded_seen.potential == serial_seen.potential);
     std::size_t differing = 0;
     for (std::size_t i = 0; i < serial.size(); ++i) {
       REQUIRE(serial.ids()[i] == threaded.ids()[i]);

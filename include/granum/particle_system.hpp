@@ -51,6 +51,7 @@
 #include <cmath>
 #include <concepts>
 #include <cstdint>
+#include <exception>
 #include <string>
 #include <utility>
 #include <vector>
@@ -585,11 +586,11 @@ class particle_system {
     return worst;
   }
 
-  /// E_pot = Σ_c φ(δ_c).
+  /// E_pot = Σ_c φ(δ_c), summed by reduce_contacts (the same bits for any number of threads).
   double potential_energy(const particles_type& p) const requires ConservativeContactLaw<Law> {
-    double sum = 0;
-    for_each_contact(p, [&](const contact_view<dimension>& c) { sum += c.energy; });
-    return sum;
+    return reduce_contacts(
+        p, 0.0, [](double& sum, const contact_view<dimension>& c) { sum += c.energy; },
+        [](double& total, double block) { total += block; });
   }
 
   /// Σ ½ m v² of the stored velocities (peculiar under the affine drive, absolute otherwise):
@@ -620,6 +621,52 @@ class particle_system {
   /// order.
   template <class Fn>
   void for_each_contact(const particles_type& p, Fn&& fn) const {
+    contacts_between(p, 0, pairs().size(), fn);
+  }
+
+  /// A sum over the contacts on threads_for(N) threads that does not depend on their number:
+  /// each particle block's contacts (its pairs of the table, in order) are accumulated by
+  /// fn(acc, contact_view) into a copy of `zero`, and the blocks are then added in block order
+  /// by add(total, block) into another copy. An exception thrown by fn is rethrown, the first
+  /// block's first. Called inside a parallel region, it runs on the calling thread.
+  template <class Acc, class Fn, class Add>
+  Acc reduce_contacts(const particles_type& p, const Acc& zero, Fn&& fn, Add&& add) const {
+    const std::size_t n = p.size();
+    const auto& table = pairs();
+    Acc total = zero;
+    if (table.particles() != n || n == 0) {  // not built for these particles: one run
+      for_each_contact(p, [&](const contact_view<dimension>& c) { fn(total, c); });
+      return total;
+    }
+    const std::size_t blocks = detail::block_count(n, particle_block);
+    const std::uint32_t* rows = table.row_offsets().data();
+    std::vector<Acc> partial(blocks, zero);
+    std::vector<std::exception_ptr> errors(blocks);
+    auto block = [&](std::size_t b) {
+      try {
+        contacts_between(p, rows[b * particle_block], rows[std::min(n, (b + 1) * particle_block)],
+                         [&](const contact_view<dimension>& c) { fn(partial[b], c); });
+      } catch (...) {
+        errors[b] = std::current_exception();
+      }
+    };
+    if (detail::in_parallel()) {
+      for (std::size_t b = 0; b < blocks; ++b) block(b);
+    } else {
+      detail::parallel_region(threads_for(n), [&] { detail::for_blocks(blocks, block); });
+    }
+    for (std::size_t b = 0; b < blocks; ++b) {
+      if (errors[b]) std::rethrow_exception(errors[b]);
+      add(total, partial[b]);
+    }
+    return total;
+  }
+
+ private:
+  /// fn(contact_view) for the contacts among the pairs [begin, end) of the table.
+  template <class Fn>
+  void contacts_between(const particles_type& p, std::size_t begin, std::size_t end,
+                        Fn&& fn) const {
     constexpr int D = dimension;
     const auto& table = pairs();
     const double* x = p.positions().data()->data();
@@ -632,7 +679,7 @@ class particle_system {
       length_rate[a] = box_.length_rate()[a];
     }
     const bool full = !remaps_positions || options_.dashpot == dashpot_velocity::full;
-    for (std::size_t k = 0; k < table.size(); ++k) {
+    for (std::size_t k = begin; k < end; ++k) {
       const std::uint32_t i = table.first()[k], j = table.second()[k];
       const std::int8_t* m = table.shifts()[k].data();
       const auto g = pair_geometry<double, D>(x + std::size_t(i) * D, x + std::size_t(j) * D, m, l,
@@ -647,7 +694,6 @@ class particle_system {
     }
   }
 
- private:
   static std::string format(const vec<double, dimension>& x) {
     std::string s;
     for (int a = 0; a < dimension; ++a) s += (a ? ", " : "") + detail::concat(x[a]);

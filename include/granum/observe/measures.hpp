@@ -7,20 +7,37 @@
 
 #include <cmath>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "granum/core/vector.hpp"
 
 namespace granum::observe {
 
+namespace detail {
+/// Σ_c fn(acc, c) from `zero`: the system's reduce_contacts where it has one (threaded, the same
+/// bits for any number of threads), else one for_each_contact run.
+template <class System, class Particles, class Acc, class Fn, class Add>
+Acc sum_over_contacts(const System& sys, const Particles& p, const Acc& zero, Fn&& fn, Add&& add) {
+  if constexpr (requires { sys.reduce_contacts(p, zero, fn, add); }) {
+    return sys.reduce_contacts(p, zero, fn, add);
+  } else {
+    Acc acc = zero;
+    sys.for_each_contact(p, [&](const auto& c) { fn(acc, c); });
+    return acc;
+  }
+}
+}  // namespace detail
+
 /// σ = (1/V) [Σ_c f_c ⊗ l_c + Σ_i m_i v'_i ⊗ v'_i] (Love–Weber; kinetic part optional).
 /// f_c is the total contact force on i from j (normal and tangential), l_c = x_i − x_j by minimum image.
 template <class System, class Particles>
 mat<double, System::dimension> stress(const System& sys, const Particles& p, bool kinetic = true) {
   constexpr int D = System::dimension;
-  mat<double, D> sigma = mat<double, D>::Zero();
-  sys.for_each_contact(
-      p, [&](const auto& c) { sigma += c.force_vector() * c.branch.transpose(); });
+  mat<double, D> sigma = detail::sum_over_contacts(
+      sys, p, mat<double, D>(mat<double, D>::Zero()),
+      [](mat<double, D>& sum, const auto& c) { sum += c.force_vector() * c.branch.transpose(); },
+      [](mat<double, D>& total, const mat<double, D>& block) { total += block; });
   if (kinetic) {
     for (std::size_t i = 0; i < p.size(); ++i) {
       const vec<double, D> v = sys.peculiar_velocity(p, i);
@@ -76,11 +93,22 @@ template <class System, class Particles>
 fabric_measure<System::dimension> fabric(const System& sys, const Particles& p) {
   constexpr int D = System::dimension;
   fabric_measure<D> out;
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
-  sys.for_each_contact(p, [&](const auto& c) {
-    out.tensor += 2.0 * c.normal * c.normal.transpose();
-    pairs.emplace_back(c.i, c.j);
-  });
+  struct contacts_seen {
+    mat<double, D> tensor = mat<double, D>::Zero();
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+  };
+  contacts_seen seen = detail::sum_over_contacts(
+      sys, p, contacts_seen{},
+      [](contacts_seen& sum, const auto& c) {
+        sum.tensor += 2.0 * c.normal * c.normal.transpose();
+        sum.pairs.emplace_back(c.i, c.j);
+      },
+      [](contacts_seen& total, const contacts_seen& block) {
+        total.tensor += block.tensor;
+        total.pairs.insert(total.pairs.end(), block.pairs.begin(), block.pairs.end());
+      });
+  out.tensor = seen.tensor;
+  const auto& pairs = seen.pairs;
   const std::size_t n = p.size();
   out.contacts = pairs.size();
   out.tensor /= double(n);
