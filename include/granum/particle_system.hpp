@@ -44,8 +44,9 @@
 // forces of its half-step velocities (integrate/resume.hpp continues a run without it).
 //
 // Threads: advance_collective, forces_collective and step_collective are called by every thread
-// of a parallel region (velocity_verlet opens one per step) and share their work out; advance_to,
-// update_neighbors and compute_forces open their own region of threads_for(N) threads.
+// of a parallel region (velocity_verlet calls begin_step, then opens one per step) and share their
+// work out; advance_to, update_neighbors, compute_forces and reduce_contacts open their own
+// region of threads_for(N) threads.
 
 #include <algorithm>
 #include <cmath>
@@ -297,6 +298,11 @@ class particle_system {
   using particles_type = particles<scalar_type, dimension>;
   using vector_type = vec<scalar_type, dimension>;
   static constexpr bool remaps_positions = Boundary::drive_type::remaps_positions;
+  /// Whether the search has a skin to check each step (a Verlet list), or updates every step.
+  static constexpr bool checks_skin =
+      requires(const Search& s, const particles_type& q, const Boundary& b) {
+        s.moved_beyond(q, b, 0.0, std::size_t(0), std::size_t(0));
+      };
   /// Overlap fraction δ/(r_i + r_j) at which a run counts as diverged.
   static constexpr double divergence_overlap = 0.5;
   /// Particles per block of the kernel (the unit of work and of summation order).
@@ -454,7 +460,8 @@ class particle_system {
   /// as its forces are final (the stepper's second kick). buffers_ready: the kernel's buffers were
   /// sized for the current pair table by this team already.
   template <class After>
-  void forces_collective(particles_type& p, After& after, bool buffers_ready) {
+  void forces_collective(particles_type& p, After& after, bool buffers_ready,
+                         bool last_in_region = false) {
     if (errors_.failed()) return;
     const bool full = !remaps_positions || options_.dashpot == dashpot_velocity::full;
     const bool affine_friction =
@@ -462,7 +469,7 @@ class particle_system {
         remaps_positions == (friction_frame() == damping::reference_frame::absolute);
     auto run = [&](auto track, auto dashpot_full, auto friction_term) {
       evaluate<decltype(track)::value, decltype(dashpot_full)::value,
-               decltype(friction_term)::value>(p, after, buffers_ready);
+               decltype(friction_term)::value>(p, after, buffers_ready, last_in_region);
     };
     auto with_friction = [&](auto track, auto dashpot_full) {
       affine_friction ? run(track, dashpot_full, std::true_type{})
@@ -474,27 +481,30 @@ class particle_system {
     options_.track_energy ? with_dashpot(std::true_type{}) : with_dashpot(std::false_type{});
   }
 
-  /// One collective step with five synchronisation points: the box moves to t (one thread); each
-  /// particle block runs before(block, begin, end) (the stepper's kick and drift), is remapped by
-  /// the box and checked against the list's skin; the list is rebuilt if a particle moved too far
-  /// (one thread); the forces follow, and after(block, begin, end) runs on each block once its
-  /// forces are final.
+  /// The serial start of a step: moves the box to t and decides from the list's skin whether the
+  /// list must be rebuilt already. step_collective(p, …) follows, in a parallel region.
+  void begin_step(double t, const particles_type& p) {
+    move_box(t);
+    if constexpr (checks_skin) {
+      allowed_ = search_.allowed_displacement(box_);
+      rebuild_ = search_.built_size() != p.size() || !(allowed_ > 0);
+      moved_.assign(detail::block_count(p.size(), particle_block), 0);
+    }
+    // the list may have changed since the buffers were sized (a restore, an update outside a
+    // step); a rebuild in the step sizes them itself
+    if (pairs().particles() == p.size() && !buffers_fit(p.size())) resize_buffers(p.size());
+  }
+
+  /// The rest of the step begun by begin_step(t), collective, with three synchronisation points
+  /// while the list holds: each particle block runs before(block, begin, end) (the stepper's kick
+  /// and drift), is remapped by the box and checked against the list's skin; every thread reads
+  /// the checks, and one rebuilds the list if a particle moved too far; the pair pass follows,
+  /// then the particle pass, where after(block, begin, end) runs on each block once its forces
+  /// are final; the flows are summed by one thread without a barrier (the region's end waits).
   template <class Before, class After>
-  void step_collective(double t, particles_type& p, Before& before, After& after) {
+  void step_collective(particles_type& p, Before& before, After& after) {
     const std::size_t n = p.size();
     const std::size_t blocks = detail::block_count(n, particle_block);
-    constexpr bool checks_skin = requires {
-      search_.moved_beyond(p, box_, 0.0, 0, 0);
-    };
-    errors_.single([&] {
-      move_box(t);
-      if constexpr (checks_skin) {
-        allowed_ = search_.allowed_displacement(box_);
-        rebuild_ = search_.built_size() != n || !(allowed_ > 0);
-        moved_.assign(blocks, 0);
-      }
-    });
-    if (errors_.failed()) return;
     const vec<double, dimension> ratio = ratio_;
     detail::for_blocks(blocks, [&](std::size_t b) {
       const std::size_t begin = b * particle_block, end = std::min(n, begin + particle_block);
@@ -508,17 +518,23 @@ class particle_system {
         if (!rebuild_) moved_[b] = search_.moved_beyond(p, box_, allowed_, begin, end);
       }
     });
-    errors_.single([&] {
-      if constexpr (checks_skin) {
-        for (char m : moved_) rebuild_ = rebuild_ || m;
-        if (rebuild_) search_.rebuild(p, box_);
-      } else {
+    if constexpr (checks_skin) {
+      // every thread reads the same checks after the barrier, so all take the same branch
+      bool rebuild = rebuild_;
+      for (char m : moved_) rebuild = rebuild || m;
+      if (rebuild)
+        errors_.single([&] {
+          search_.rebuild(p, box_);
+          resize_buffers(p.size());
+        });
+    } else {
+      errors_.single([&] {
         search_.update(p, box_);
-      }
-      resize_buffers(p.size());
-    });
+        resize_buffers(p.size());
+      });
+    }
     if (errors_.failed()) return;
-    forces_collective(p, after, true);
+    forces_collective(p, after, true, true);
   }
 
   /// Whether the last collective call failed (its exception is rethrown by rethrow_if_failed).
@@ -936,7 +952,7 @@ class particle_system {
   }
 
   template <bool Track, bool DashpotFull, bool AffineFriction, class After>
-  void evaluate(particles_type& p, After& after, bool buffers_ready) {
+  void evaluate(particles_type& p, After& after, bool buffers_ready, bool last_in_region) {
     const std::size_t n = p.size();
     const std::size_t blocks = detail::block_count(n, particle_block);
     const std::size_t partitions = partition_count(blocks);
@@ -959,7 +975,7 @@ class particle_system {
       detail::for_blocks(partitions, partition);
       detail::for_blocks(blocks, finish);
     }
-    errors_.single([&] {
+    auto sum_flows = [&] {
       energy_flows flows;
       bool excessive = false;
       for (std::size_t b = 0; b < blocks; ++b) {
@@ -971,12 +987,40 @@ class particle_system {
       if constexpr (!Track) flows = energy_flows{};
       flows.excessive_overlap = excessive;
       flows_ = flows;
-    });
+    };
+    // the last call of a region needs no barrier after it: the region's end waits
+    last_in_region ? detail::single_nowait(sum_flows) : errors_.single(sum_flows);
   }
 
   /// Partitions of pass 1 for `blocks` blocks: options().force_partitions, at most one per block.
   std::size_t partition_count(std::size_t blocks) const noexcept {
     return std::max<std::size_t>(1, std::min<std::size_t>(options_.force_partitions, blocks));
+  }
+
+  /// The most pairs any particle block of the table (built for n particles) owns.
+  std::size_t largest_block_pairs(std::size_t n) const {
+    const std::uint32_t* rows = pairs().row_offsets().data();
+    std::size_t largest = 0;
+    for (std::size_t b = 0; b < detail::block_count(n, particle_block); ++b)
+      largest = std::max<std::size_t>(largest, rows[std::min(n, (b + 1) * particle_block)] -
+                                                   rows[std::min(n, b * particle_block)]);
+    return largest;
+  }
+
+  /// Whether the kernel's buffers fit the pair table (built for n particles): a list restored
+  /// or rebuilt outside a step may need larger ones.
+  bool buffers_fit(std::size_t n) const {
+    const std::size_t blocks = detail::block_count(n, particle_block);
+    if (block_dashpot_.size() != blocks || scratch_.size() != partition_count(blocks))
+      return false;
+    for (const auto& f : partial_force_)
+      if (f.size() != n * std::size_t(dimension)) return false;
+#if GRANUM_VECTOR_PAIRS
+    const std::size_t largest = largest_block_pairs(n) * std::size_t(dimension);
+    for (const auto& scratch : scratch_)
+      if (scratch.force.size() < largest) return false;
+#endif
+    return true;
   }
 
   void resize_buffers(std::size_t n) {
@@ -985,11 +1029,7 @@ class particle_system {
 #if GRANUM_VECTOR_PAIRS
     // each partition's scratch holds the largest block's pairs: it stays in the cache between
     // pair_forces and the scatter, and no field of all pairs goes through memory
-    const std::uint32_t* rows = pairs().row_offsets().data();
-    std::size_t largest = 0;
-    for (std::size_t b = 0; b < blocks; ++b)
-      largest = std::max<std::size_t>(largest, rows[std::min(n, (b + 1) * particle_block)] -
-                                                   rows[std::min(n, b * particle_block)]);
+    const std::size_t largest = largest_block_pairs(n);
     for (auto& scratch : scratch_) {
       scratch.force.resize(largest * std::size_t(dimension));
 #if !GRANUM_PAIR_SIMD

@@ -85,6 +85,13 @@ void for_blocks(std::size_t blocks, Fn&& fn) {
   for (std::size_t b = 0; b < blocks; ++b) fn(b);
 }
 
+/// Runs fn on one thread of the team, the others going on without waiting (fn must not throw).
+template <class Fn>
+void single_nowait(Fn&& fn) {
+  GRANUM_PRAGMA(omp single nowait)
+  fn();
+}
+
 /// Number of blocks of `block` items that cover n items.
 constexpr std::size_t block_count(std::size_t n, std::size_t block) noexcept {
   return (n + block - 1) / block;

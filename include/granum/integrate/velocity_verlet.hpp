@@ -7,9 +7,10 @@
 // The dashpot and background friction see v_{n+1/2}, so on a linear spring-dashpot contact the
 // step is stable for Δt < (2/ω₀)(sqrt(1 + ζ²) − ζ) (docs/time_step.md).
 //
-// With a system whose calls are collective (particle_system), the whole step is one parallel
-// region: kick and drift, box move and neighbour check, forces, kick, each shared out in the
-// system's fixed particle blocks, so the step's result does not depend on the number of threads.
+// With a system whose calls are collective (particle_system), the box moves first (one thread),
+// then the rest of the step is one parallel region: kick and drift, neighbour check, forces, kick,
+// each shared out in the system's fixed particle blocks, so the step's result does not depend on
+// the number of threads.
 
 #include <algorithm>
 #include <cstddef>
@@ -61,8 +62,9 @@ struct velocity_verlet {
         }
         kinetic[b] = sum;
       };
+      sys.begin_step(t + dt, p);
       detail::parallel_region(sys.threads_for(n),
-                              [&] { sys.step_collective(t + dt, p, kick_drift, kick); });
+                              [&] { sys.step_collective(p, kick_drift, kick); });
       sys.rethrow_if_failed();
       sys.close_step(dt);
       double sum = 0;
