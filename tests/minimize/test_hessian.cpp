@@ -1,5 +1,6 @@
 // The exact Hessian, matrix-free and assembled, against finite differences of the force; the
-// two-disk eigenvalues (κ along the normal, −f/d across).
+// two-disk eigenvalues (κ along the normal, −f/d across); the landscape's evaluation without
+// curvature (the vectorised loop) against the one with it.
 #include <doctest/doctest.h>
 
 #include <Eigen/Eigenvalues>
@@ -24,6 +25,17 @@ void check_hessian(const Law& law, std::uint64_t seed) {
   sys.compute_forces(s.p);
   for (std::size_t i = 0; i < s.p.size(); ++i)
     CHECK((l.force().col(Eigen::Index(i)) - s.p.forces()[i]).norm() <= 1e-12 * l.max_force());
+  {  // the evaluation without curvature (vectorised where the build allows) = the one with it
+    gm::landscape lean(sys, s.p, false);
+    lean.evaluate();
+    const auto &a = l.state(), &b = lean.state();
+    CHECK(b.contacts == a.contacts);
+    CHECK((b.force - a.force).cwiseAbs().maxCoeff() <= 1e-12 * a.max_force);
+    CHECK(b.energy == doctest::Approx(a.energy).epsilon(1e-13));
+    CHECK(b.virial == doctest::Approx(a.virial).epsilon(1e-13));
+    CHECK(b.mean_contact_force == doctest::Approx(a.mean_contact_force).epsilon(1e-13));
+    CHECK(b.max_relative_overlap == doctest::Approx(a.max_relative_overlap).epsilon(1e-13));
+  }
 
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> normal;

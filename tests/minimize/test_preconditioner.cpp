@@ -7,6 +7,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <map>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -150,13 +151,20 @@ void check_block_jacobi(std::size_t n, double phi, std::uint64_t seed) {
   }
 }
 
-/// Contacts that overlap by more than 1e-9 of their contact distance: a pair left touching to
-/// round-off (|δ| ~ 1e-16 d, no force to speak of) may count in one minimum and not in another
-/// that agrees with it to the tolerance, depending on the last bits of the arithmetic.
+/// Contacts between the particles `kept` (ids) that overlap by more than 1e-9 of their contact
+/// distance: a pair left touching to round-off (|δ| ~ 1e-16 d, no force to speak of) may count
+/// in one minimum and not in another that agrees with it to the tolerance, depending on the last
+/// bits of the arithmetic; and a rattler, which no force holds, may touch in one and not in the
+/// other.
 template <class System, class Particles>
-std::size_t firm_contacts(const System& sys, const Particles& p) {
+std::size_t firm_contacts(const System& sys, const Particles& p,
+                          const std::vector<std::int64_t>& kept) {
+  const std::set<std::int64_t> ids(kept.begin(), kept.end());
   std::size_t n = 0;
-  sys.for_each_contact(p, [&](const auto& c) { n += c.overlap > 1e-9 * (c.distance + c.overlap); });
+  sys.for_each_contact(p, [&](const auto& c) {
+    n += ids.count(p.ids()[c.i]) && ids.count(p.ids()[c.j]) &&
+         c.overlap > 1e-9 * (c.distance + c.overlap);
+  });
   return n;
 }
 
@@ -195,9 +203,9 @@ void check_same_minimum(std::size_t n, double phi, std::uint64_t seed) {
   auto qj = jacobi.p;
   other.prepare(qj);
   other.advance_to(1.0, qj);
-  REQUIRE(firm_contacts(after, q) == firm_contacts(other, qj));
-  CHECK(jacobi.r.energy == doctest::Approx(plain.r.energy).epsilon(1e-12));
   const auto ids = non_rattlers(after, q);
+  REQUIRE(firm_contacts(after, q, ids) == firm_contacts(other, qj, ids));
+  CHECK(jacobi.r.energy == doctest::Approx(plain.r.energy).epsilon(1e-12));
   // displacement error ~ residual force / the smallest stiffness of the non-rattlers' network:
   // bounded by the tolerance in units of the mean overlap f̄/k, times a floppiness margin 1e3
   const double bound = 1e3 * tolerance * plain.r.mean_contact_force / testing::stiffness;
@@ -214,7 +222,7 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
   const auto s = relaxed<D>(n, phi, seed);
   struct run {
     std::vector<double> energy;
-    std::vector<std::size_t> contacts;  // firm ones (firm_contacts)
+    std::vector<std::size_t> contacts;  // firm ones between non-rattlers (firm_contacts)
     std::vector<std::map<std::int64_t, vec<double, D>>> positions;
     std::vector<double> mean_force;
     std::vector<std::vector<std::int64_t>> non_rattlers;
@@ -231,12 +239,12 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
                                                        const step_info& info) {
       REQUIRE(info.relaxation->converged());
       out.energy.push_back(info.relaxation->energy);
-      out.contacts.push_back(firm_contacts(sy, q));
-      out.positions.push_back(by_id(q));
-      out.mean_force.push_back(info.relaxation->mean_contact_force);
       auto copy = q;
       auto fixed = testing::periodic_system<D>(sy.boundary().lengths());
       out.non_rattlers.push_back(non_rattlers(fixed, copy));
+      out.contacts.push_back(firm_contacts(sy, q, out.non_rattlers.back()));
+      out.positions.push_back(by_id(q));
+      out.mean_force.push_back(info.relaxation->mean_contact_force);
       if (info.step > 1) out.iterations += info.relaxation->iterations;
     });
     REQUIRE(result.status == run_status::completed);

@@ -34,6 +34,7 @@
 #include "granum/contact/normal_contact.hpp"
 #include "granum/core/contact_geometry.hpp"
 #include "granum/core/vector.hpp"
+#include "granum/detail/vectorise.hpp"
 #include "granum/neighbor/image_shift.hpp"
 
 namespace granum::minimize {
@@ -171,6 +172,9 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
 
   /// Forces, energy and contact statistics at the current positions.
   void evaluate() {
+#if GRANUM_VECTOR_PAIRS
+    if (!keep_curvature_) return evaluate_vectorised();
+#endif
     auto& st = state_[active_];
     field_type& out = st.force;
     out.setZero(dimension, Eigen::Index(size()));
@@ -207,15 +211,84 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
         }
       }
     });
-    st.energy = has_energy ? energy + compensation : std::numeric_limits<double>::quiet_NaN();
-    st.contacts = contacts;
-    st.virial = virial;
-    st.max_relative_overlap = relative_overlap;
-    st.mean_contact_force = contacts ? force_sum / double(contacts) : 0.0;
-    st.max_force = size() ? std::sqrt(st.force.colwise().squaredNorm().maxCoeff()) : 0.0;
-    st.force_norm = st.force.norm();
-    ++evaluations_;
+    finish_evaluation(st, energy + compensation, contacts, force_sum, virial, relative_overlap);
   }
+
+#if GRANUM_VECTOR_PAIRS
+  /// evaluate() without curvature, in chunks of pairs: a branch-free loop the compiler vectorises
+  /// (every pair under its nearest image, a pair apart given the law at zero overlap times 0)
+  /// writes each pair's f n and φ, then a scalar loop adds them to the particles in pair order and
+  /// sums the energies with Neumaier's compensation, as evaluate()'s loop does.
+  void evaluate_vectorised() {
+    constexpr int D = dimension;
+    using S = scalar_type;
+    auto& st = state_[active_];
+    st.force.setZero(D, Eigen::Index(size()));
+    double* __restrict out = st.force.data();
+    const auto& table = sys_.pairs();
+    const double* __restrict x = p_.positions().data()->data();
+    const S* __restrict radius = p_.radii().data();
+    const std::uint32_t* __restrict first = table.first();
+    const std::uint32_t* __restrict second = table.second();
+    double l[D], inverse_l[D];
+    for (int a = 0; a < D; ++a) {
+      l[a] = sys_.boundary().lengths()[a];
+      inverse_l[a] = 1.0 / l[a];
+    }
+    const law_type law = sys_.law();
+    constexpr std::size_t chunk = 1024;  // the chunk's fields stay in the L1 cache
+    chunk_force_.resize(chunk * D);
+    chunk_energy_.resize(chunk);
+    double* __restrict pair_force = chunk_force_.data();
+    double* __restrict pair_energy = chunk_energy_.data();
+    double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
+    std::size_t contacts = 0;
+    for (std::size_t begin = 0; begin < table.size(); begin += chunk) {
+      const std::size_t end = std::min(table.size(), begin + chunk);
+      double chunk_force_sum = 0, chunk_virial = 0, chunk_relative = 0;
+      int touching = 0;
+#if GRANUM_PAIR_SIMD
+#pragma omp simd reduction(+ : chunk_force_sum, chunk_virial, touching) \
+    reduction(max : chunk_relative)
+#else
+      GRANUM_IVDEP
+#endif
+      for (std::size_t k = begin; k < end; ++k) {
+        const std::size_t i = first[k], j = second[k];
+        const auto g = nearest_pair_geometry<double, D>(x, i, j, l, inverse_l, double(radius[i]),
+                                                        double(radius[j]));
+        const double on = g.touching ? 1.0 : 0.0;
+        const contact::normal_contact<S> c{S(g.touching ? g.overlap : 0.0), S(0), radius[i],
+                                           radius[j]};
+        const double f = on * double(law.elastic_force(c));
+        for (int a = 0; a < D; ++a) pair_force[(k - begin) * D + a] = f * g.normal[a];
+        if constexpr (has_energy) pair_energy[k - begin] = on * double(law.energy(c));
+        chunk_force_sum += f;
+        chunk_virial += f * g.distance;
+        touching += g.touching;
+        chunk_relative = std::max(chunk_relative, on * (g.overlap / g.contact_distance));
+      }
+      for (std::size_t k = begin; k < end; ++k) {
+        const std::size_t i = first[k], j = second[k];
+        for (int a = 0; a < D; ++a) {
+          out[i * D + a] += pair_force[(k - begin) * D + a];
+          out[j * D + a] -= pair_force[(k - begin) * D + a];
+        }
+        if constexpr (has_energy) {
+          const double e = pair_energy[k - begin];
+          const double t = energy + e;
+          compensation += std::abs(energy) >= std::abs(e) ? (energy - t) + e : (e - t) + energy;
+          energy = t;
+        }
+      }
+      force_sum += chunk_force_sum;
+      virial += chunk_virial;
+      contacts += std::size_t(touching);
+      relative_overlap = std::max(relative_overlap, chunk_relative);
+    }
+    finish_evaluation(st, energy + compensation, contacts, force_sum, virial, relative_overlap);
+  }
+#endif
 
   /// out = H v at the configuration of the last evaluation (needs keep_curvature).
   void hessian_vector(const field_type& v, field_type& out) requires has_hessian {
@@ -308,11 +381,25 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
     }
   }
 
+  /// The statistics of an evaluation whose forces are in st.force.
+  void finish_evaluation(landscape_state<dimension>& st, double energy, std::size_t contacts,
+                         double force_sum, double virial, double relative_overlap) {
+    st.energy = has_energy ? energy : std::numeric_limits<double>::quiet_NaN();
+    st.contacts = contacts;
+    st.virial = virial;
+    st.max_relative_overlap = relative_overlap;
+    st.mean_contact_force = contacts ? force_sum / double(contacts) : 0.0;
+    st.max_force = size() ? std::sqrt(st.force.colwise().squaredNorm().maxCoeff()) : 0.0;
+    st.force_norm = st.force.norm();
+    ++evaluations_;
+  }
+
   System& sys_;
   particles_type& p_;
   bool keep_curvature_;
   bool reordering_;
   std::size_t products_ = 0;
+  std::vector<double> chunk_force_, chunk_energy_;  // evaluate_vectorised's pair fields
 };
 
 }  // namespace granum::minimize
