@@ -197,10 +197,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
       ++contacts;
       if constexpr (has_energy) {
         // Neumaier's compensated sum: energy changes near convergence are ~1e-16 E
-        const double e = double(law.energy(c));
-        const double t = energy + e;
-        compensation += std::abs(energy) >= std::abs(e) ? (energy - t) + e : (e - t) + energy;
-        energy = t;
+        add_compensated(energy, compensation, double(law.energy(c)));
       }
       if constexpr (has_hessian) {
         if (keep) {
@@ -274,12 +271,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
           out[i * D + a] += pair_force[(k - begin) * D + a];
           out[j * D + a] -= pair_force[(k - begin) * D + a];
         }
-        if constexpr (has_energy) {
-          const double e = pair_energy[k - begin];
-          const double t = energy + e;
-          compensation += std::abs(energy) >= std::abs(e) ? (energy - t) + e : (e - t) + energy;
-          energy = t;
-        }
+        if constexpr (has_energy) add_compensated(energy, compensation, pair_energy[k - begin]);
       }
       force_sum += chunk_force_sum;
       virial += chunk_virial;
@@ -289,6 +281,14 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
     finish_evaluation(st, energy + compensation, contacts, force_sum, virial, relative_overlap);
   }
 #endif
+
+  /// sum + e with Neumaier's compensation: the lost low-order part goes to `compensation`.
+  GRANUM_ALWAYS_INLINE static void add_compensated(double& sum, double& compensation,
+                                                   double e) noexcept {
+    const double t = sum + e;
+    compensation += std::abs(sum) >= std::abs(e) ? (sum - t) + e : (e - t) + sum;
+    sum = t;
+  }
 
   /// out = H v at the configuration of the last evaluation (needs keep_curvature).
   void hessian_vector(const field_type& v, field_type& out) requires has_hessian {
