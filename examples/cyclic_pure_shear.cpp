@@ -18,14 +18,17 @@
 #include <granum/run/checkpoint.hpp>
 #include <granum/run/cycles.hpp>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <iostream>
+#include <iterator>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -56,8 +59,8 @@ struct config {
   std::string drive = "affine", friction_frame = "affine", dashpot = "full";
   std::string third_axis = "fixed";  // 3D pure shear: L_z fixed, or sharing L_y's compensation
   io::parameter_list flags;  // every flag's value but --restart's, for the checkpoint
-  io::parameter_list flag_defaults;  // the same flags at their defaults: a flag the checkpoint
-                                     // lacks (added since) resumes at its default
+  io::parameter_list flag_defaults;  // flags_keeping_older_runs at their defaults: one that
+                                     // a checkpoint lacks resumes at its default
   bool moduli = false, quiet = false, untracked = false, no_plots = false, seed_study = false;
   std::vector<std::string> preset_overrides;  // flags given beside --seed-study
   bool statics() const { return solver != "verlet"; }
@@ -84,6 +87,12 @@ struct seed_study_preset {
             {"profile", profile},       {"checkpoint_every", checkpoint_every}};
   }
 };
+/// Flags added after checkpoints existed whose defaults keep the older behaviour: frictionless,
+/// L_z fixed in 3D (plane strain), no preset.
+constexpr std::array<std::string_view, 5> flags_keeping_older_runs = {
+    "--seed-study", "--friction", "--tangential-stiffness-ratio", "--tangential-damping-ratio",
+    "--third-axis"};
+
 /// The flags whose values the preset sets; one given beside it is recorded as an override.
 constexpr std::array<const char*, 7> seed_study_flags = {
     "--particles", "--cycles",  "--amplitude",       "--inertial-number",
@@ -198,7 +207,13 @@ config parse(int argc, char** argv) {
   cl.flag("--seed-study", c.seed_study,
           "the seed's full-size study, the setting closest to its figure 3 (docs/fidelity.md): " +
               preset.text() + "; flags given beside it override these");
-  c.flag_defaults = cl.defaults({"--restart"});
+  // flags added since checkpoints were first written whose default is what the program did
+  // before them: a checkpoint without one resumes at that default. Others (--preconditioner,
+  // whose default block_jacobi is not what the trust region did before it) are refused.
+  for (auto& [flag, value] : cl.defaults({"--restart"}))
+    if (std::find(std::begin(flags_keeping_older_runs), std::end(flags_keeping_older_runs), flag) !=
+        std::end(flags_keeping_older_runs))
+      c.flag_defaults.emplace_back(flag, value);
   if (!cl.parse(argc, argv)) std::exit(0);
   if (c.seed_study) {  // before the flags are recorded, so that a restart checks the preset's
     for (const std::string flag : seed_study_flags)

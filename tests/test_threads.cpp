@@ -1,7 +1,7 @@
-// Threads change nothing: the step (one parallel region: kick, drift, box, list, forces, kick)
-// gives bit-identical positions, velocities, forces and energy ledger for 1, 2 and 3 threads, and
-// so do the observers' contact sums (stress, fabric, E_pot), with
-// background friction in every frame and both drives. Without OpenMP the thread option is accepted
+// Threads change nothing: the step (the box's move, then one parallel region: kick, drift, list,
+// forces, kick) gives bit-identical positions, velocities, forces and energy ledger for 1, 2 and 3
+// threads, and so do the observers' contact sums (stress, fabric, E_pot), with background
+// friction in every frame and both drives. Without OpenMP the thread option is accepted
 // and the run is serial, with the same bits.
 #include <doctest/doctest.h>
 

@@ -44,9 +44,11 @@
 // forces of its half-step velocities (integrate/resume.hpp continues a run without it).
 //
 // Threads: advance_collective, forces_collective and step_collective are called by every thread
-// of a parallel region (velocity_verlet calls begin_step, then opens one per step) and share their
-// work out; advance_to, update_neighbors, compute_forces and reduce_contacts open their own
-// region of threads_for(N) threads.
+// of a parallel region and share their work out; advance_to, update_neighbors, compute_forces and
+// reduce_contacts open their own region of threads_for(N) threads. step_collective has a
+// contract of its own: begin_step runs first on one thread outside the region, and
+// step_collective is the region's last call (its flows are summed without a barrier, which the
+// region's end supplies), as velocity_verlet does.
 
 #include <algorithm>
 #include <cmath>
@@ -54,6 +56,7 @@
 #include <cstdint>
 #include <exception>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -622,6 +625,9 @@ class particle_system {
   /// block's first. Called inside a parallel region, it runs on the calling thread.
   template <class Acc, class Fn, class Add>
   Acc reduce_contacts(const particles_type& p, const Acc& zero, Fn&& fn, Add&& add) const {
+    static_assert(!std::is_same_v<Acc, bool>,
+                  "reduce_contacts: a bool accumulator would be a packed std::vector<bool>, which "
+                  "threads cannot write apart; accumulate a char or an int");
     const std::size_t n = p.size();
     const auto& table = pairs();
     Acc total = zero;

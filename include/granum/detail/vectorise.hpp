@@ -19,9 +19,11 @@
 #else
 #define GRANUM_IVDEP
 #endif
-// GRANUM_PAIR_SIMD: the vector pair loop with its flows summed in the loop, in vector lanes (an
-// OpenMP simd reduction: one order of summation per binary, whatever the thread count). Without
-// OpenMP the loop writes each pair's flows and sums them after it, in pair order.
+// GRANUM_PAIR_SIMD: the vector pair loops sum in the loop, in vector lanes (an OpenMP simd
+// reduction: one order of summation per binary, whatever the thread count). Without OpenMP the
+// kernel's loop writes each pair's flows and sums them after it, in pair order; the landscape's
+// loop keeps its sums in the loop, which the compiler then leaves unvectorised (ordered
+// floating-point sums), with the same results.
 #if defined(_OPENMP)
 #define GRANUM_PAIR_SIMD 1
 #else

@@ -557,9 +557,10 @@ class checkpoint {
 /// Refuses the first parameter of `current` that `saved` lacks or gives another value, then the
 /// first of `saved` that `current` lacks, except those named in may_differ; `what` names the
 /// list in the message ("checkpoint parameter 'cycles' is '2' in the checkpoint but '3' here").
-/// A parameter that `saved` lacks is accepted when `defaults` holds it with the value it has here:
-/// a parameter added after the checkpoint was written, left at the default that keeps the older
-/// behaviour, does not stop the older run from resuming.
+/// A parameter that `saved` lacks is accepted when `defaults` holds it with the value it has here.
+/// The caller lists there only parameters added after the checkpoint format whose default is what
+/// the program did before them, so that such a parameter, left at its default, does not stop an
+/// older run from resuming.
 inline void check_parameters(const parameter_list& saved, const parameter_list& current,
                              std::initializer_list<std::string_view> may_differ = {},
                              std::string_view what = "checkpoint parameter",
