@@ -416,8 +416,7 @@ class frictional_system {
     s.flows = flows_;
     s.previous_flows = previous_flows_;
     s.prepared_for = prepared_for_;
-    s.box = box_.state();
-    if constexpr (!std::same_as<search_state_type, stateless_search>) s.search = search_.state();
+    detail::save_box_and_search(s, box_, search_);
     s.contacts = contacts_.values();
     s.walls = wall_states_;
     s.wall_forces = wall_forces_;

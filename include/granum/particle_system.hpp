@@ -248,6 +248,14 @@ requires requires(const Search& s) {
 struct search_state<Search> {
   using type = decltype(std::declval<const Search&>().state());
 };
+
+/// The box's and the search's parts of a system's state (restore_box_and_search's twin).
+template <class State, class Box, class Search>
+void save_box_and_search(State& s, const Box& box, const Search& search) {
+  s.box = box.state();
+  if constexpr (!std::same_as<typename search_state<Search>::type, stateless_search>)
+    s.search = search.state();
+}
 }  // namespace detail
 
 namespace neighbor {
@@ -547,8 +555,7 @@ class particle_system {
     s.flows = flows_;
     s.previous_flows = previous_flows_;
     s.prepared_for = prepared_for_;
-    s.box = box_.state();
-    if constexpr (!std::same_as<search_state_type, stateless_search>) s.search = search_.state();
+    detail::save_box_and_search(s, box_, search_);
     return s;
   }
 
