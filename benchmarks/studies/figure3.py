@@ -29,7 +29,9 @@ Factors (--factor) and the values --values takes (comma-separated):
               drive; absolute friction and/or a dashpot on the peculiar velocity)
   seed        the preparation's random seed                   e.g. 1,2,3,4
   particles   N                                               e.g. 2000,10000,40000
-  rate        the inertial number of the shear                e.g. 1e-3,3e-4,1e-4
+  rate        the inertial number of the shear                e.g. 1e-3,3e-4,1e-4,quasi-static
+              (quasi-static: the rate's limit, athermal quasi-static steps with FIRE, the
+              program's --strain-steps-per-cycle; checkpointed every cycle)
 
 The studies of docs/fidelity.md, one line each (run under nice; --jobs 2 runs two at a time):
   nice -n 19 python3 benchmarks/studies/figure3.py --factor amplitude \
@@ -97,6 +99,8 @@ COLUMNS = ["setting", "seed", "N", "cycles", "p0", "p10", "p50", "p100", "p200",
            "limit_over_p0", "cycles_to_5pct", "max_ekin_over_epot", "quasi_static",
            "steps_per_cycle", "cpu_seconds", "wall_seconds", "status", "run"]
 SEED_P0, SEED_LIMIT, SEED_LIMIT_FROM = 25.0, 6.5, 100  # the seed's figure 3 [N/m], [cycle]
+QUASI_STATIC = "quasi-static"  # the rate factor's value for the static solver's steps
+STRAIN_STEPS_PER_CYCLE = 80  # the program's default, which the quasi-static runs keep
 QUASI_STATIC_RATIO = 0.002  # the seed's criterion, E_kin/E_pot below it (the program's check)
 
 
@@ -117,16 +121,20 @@ def run_settings(args, value):
         seeds = [int(value)]
     else:
         key = args.factor
-        base[key] = value if key in ("profile", "drive") else (
+        base[key] = value if key in ("profile", "drive") or value == QUASI_STATIC else (
             int(value) if key == "particles" else float(value))
     if base["drive"] not in READINGS:
         raise StudyError(f"unknown drive reading '{base['drive']}' (known: {', '.join(READINGS)})")
     if base["profile"] not in ("one-sided", "symmetric"):
         raise StudyError(f"--profile must be one-sided or symmetric, not '{base['profile']}'")
+    if base["rate"] == QUASI_STATIC:
+        rate_flags, rate_name = ["--solver", "fire"], "_qs"
+    else:
+        rate_flags = ["--inertial-number", number_text(base["rate"])]
+        rate_name = f"_I{number_text(base['rate'])}"
     flags = ["--amplitude", number_text(base["amplitude"]), "--profile", base["profile"],
-             "--inertial-number", number_text(base["rate"]), *READINGS[base["drive"]]]
-    name = (f"g{number_text(base['amplitude'])}_{base['profile']}_{base['drive']}"
-            f"_I{number_text(base['rate'])}")
+             *rate_flags, *READINGS[base["drive"]]]
+    name = f"g{number_text(base['amplitude'])}_{base['profile']}_{base['drive']}{rate_name}"
     return [(value, base["particles"], seed, name, flags) for seed in seeds]
 
 
@@ -227,7 +235,9 @@ def run_locked(args, directory, flags, packing, seed):
     checkpoint = os.path.join(directory, "checkpoint.bin")
     command = [args.program, "--input", packing, "--seed", str(seed), "--cycles", str(args.cycles), *flags,
                "--threads", "1", "--quiet", "--no-plots", "--output", directory]
-    if args.checkpoint_every > 0:
+    if "--solver" in flags:  # statics count strain steps: a checkpoint every cycle
+        command += ["--checkpoint-every", str(STRAIN_STEPS_PER_CYCLE)]
+    elif args.checkpoint_every > 0:
         command += ["--checkpoint-every", str(args.checkpoint_every)]
     if os.path.isfile(checkpoint):
         command += ["--restart", checkpoint]

@@ -192,6 +192,25 @@ TEST_CASE("a fixed model parameter stays fixed and the variant's absent ones sta
                        granum::invalid_input);
 }
 
+TEST_CASE("a fit from a start where the model is stiff or flat ends, and says what it could not fix") {
+  // From beta_p = 1e-19 the trial steps reach tied beta_A ~ 1e17 (stiff for the explicit
+  // stepper: the step bound turns those trials away) and beta_p's gradient vanishes.
+  const parameter_set truth = seed_table2_improved();
+  const trace_data data = synthetic_trace(
+      truth, cyclic_shear{0.002, cycle_profile::one_sided, 20, 40}, 0.02, 0.005, 77);
+  fit_options options;
+  options.points_per_cycle = 40;
+  options.starts = 1;
+  options.start["beta_p"] = 1e-19;
+  const fit_result r = fit<improved_model<>>({data}, options);
+  MESSAGE("status: ", r.status, ", evaluations ", r.evaluations, ", beta_p ", r.value("beta_p"));
+  const bool recovered =
+      r.value("beta_p") == doctest::Approx(truth.pressure_rate).epsilon(0.1);
+  const bool flagged = std::find(r.unidentifiable.begin(), r.unidentifiable.end(), "beta_p") !=
+                       r.unidentifiable.end();
+  CHECK((recovered || flagged));
+}
+
 TEST_CASE("fit refuses a K that does not divide the samples per cycle") {
   const trace_data data = synthetic_trace(
       seed_table2_improved(), cyclic_shear{0.002, cycle_profile::one_sided, 3, 40}, 0.0, 0.0, 1);

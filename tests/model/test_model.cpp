@@ -329,4 +329,17 @@ TEST_CASE("refusals name the problem") {
   parameter_set weak = seed_table2_original();
   weak.initial = {0.5, 0, 5000};  // δσ^h = A S δγ < 0 for A > 0 and δγ < 0
   CHECK_THROWS_AS(integrate(original_model<>(weak), segment(-0.02, 10)), granum::run_error);
+  // A stiff model (rates far beyond the path's scale, as a fitter's trial step may ask for:
+  // s_max = 1e-14 ties beta_A to ~1e16) stops at the step bound with a run_error instead of
+  // taking ~1e14 steps.
+  parameter_set stiff = seed_table2_improved();
+  stiff.max_stress_ratio = 1e-14;
+  integration_options bounded;
+  bounded.max_steps_per_node = 1000;
+  CHECK_THROWS_WITH_AS(integrate(improved_model<>(stiff), segment(0.01, 4), bounded),
+                       doctest::Contains("ODE stepper failed"), granum::run_error);
+  bounded.max_steps_per_node = 0;
+  CHECK_THROWS_WITH_AS(integrate(original_model<>(weak),
+                                 segment(0.01, 4), bounded),
+                       doctest::Contains("steps per node"), granum::invalid_input);
 }

@@ -33,6 +33,11 @@ struct integration_options {
   double absolute_tolerance = 1e-10;  ///< per step, in the units of the state (N/m; γ)
   double relative_tolerance = 1e-10;
   double fixed_step = 1e-5;  ///< RK4 step in the piece parameter (Δγ for isochoric paths)
+  /// Adaptive stepping: accepted steps allowed between two consecutive path nodes. A model whose
+  /// rates are far beyond the path's scale (β_A = 1e17, reached by a fitter's trial step) is
+  /// stiff for the explicit stepper, which would take ~1/β_A steps per node; past this bound the
+  /// integration stops with a run_error instead (a fit counts that trial as outside the domain).
+  int max_steps_per_node = 20000;
 };
 
 /// What an integration did.
@@ -123,6 +128,7 @@ integration_result integrate(const M& model, const load_path& path, O&& observer
   if (options.method == stepping::adaptive) {
     require_positive("absolute tolerance", options.absolute_tolerance);
     require_positive("relative tolerance", options.relative_tolerance);
+    require_positive("steps per node", options.max_steps_per_node);
   } else {
     require_positive("fixed step", options.fixed_step);
   }
@@ -184,7 +190,8 @@ integration_result integrate(const M& model, const load_path& path, O&& observer
                                     odeint::runge_kutta_dopri5<detail::ode_state>());
         const double first_step = std::min(length / 16, piece.times[1]);
         result.steps += odeint::integrate_times(stepper, system, x, piece.times.begin(),
-                                                piece.times.end(), first_step, observe);
+                                                piece.times.end(), first_step, observe,
+                                                odeint::max_step_checker(options.max_steps_per_node));
       } else {
         // GCC 12 flags the stepper's scratch arrays as maybe-uninitialized; they are written
         // before they are read.
