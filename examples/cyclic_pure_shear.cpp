@@ -422,7 +422,7 @@ int run(const config& c) {
     saved = load_for_restart(
         c.restart, c.flags,
         {"--threads", "--quiet", "--no-plots", "--checkpoint-every", "--cycles"}, "flag",
-        c.flag_defaults);
+        c.flag_defaults, {"--input", "--output"});
 
   // 1. the packing (a restart: the particles come with the system's state below); a frictional
   // run's particles turn

@@ -572,6 +572,19 @@ TEST_CASE("check_parameters names the first conflicting parameter") {
       io::check_parameters(saved, {{"particles", "1000"}, {"cycles", "2"}, {"seed", "2"}},
                            {"threads"}, "flag", defaults),
       doctest::Contains("flag 'seed' is '2' here but missing from the checkpoint"), invalid_input);
+  // path-valued parameters compare as the files they name from the current directory
+  const std::string here = fs::current_path().string();
+  const io::parameter_list with_path{{"input", "runs/p.csv"}};
+  CHECK_NOTHROW(io::check_parameters(with_path, {{"input", here + "/runs/./p.csv"}}, {}, "flag",
+                                     {}, {"input"}));
+  CHECK_NOTHROW(io::check_parameters(with_path, {{"input", "other/../runs/p.csv"}}, {}, "flag",
+                                     {}, {"input"}));
+  CHECK_THROWS_WITH_AS(io::check_parameters(with_path, {{"input", "runs/q.csv"}}, {}, "flag", {},
+                                            {"input"}),
+                       doctest::Contains("'input' is 'runs/p.csv' in the checkpoint"),
+                       invalid_input);
+  CHECK_THROWS_AS(io::check_parameters(with_path, {{"input", here + "/runs/p.csv"}}),
+                  invalid_input);  // not named a path: text
 }
 
 namespace {

@@ -560,13 +560,30 @@ class checkpoint {
 /// A parameter that `saved` lacks is accepted when `defaults` holds it with the value it has here.
 /// The caller lists there only parameters added after the checkpoint format whose default is what
 /// the program did before them, so that such a parameter, left at its default, does not stop an
-/// older run from resuming.
+/// older run from resuming. The parameters named in `paths` are file paths: two values that
+/// differ as text but name the same file from the current directory ("out/run" and
+/// "/home/me/out/run", or "a/../out/run") are the same.
 inline void check_parameters(const parameter_list& saved, const parameter_list& current,
                              std::initializer_list<std::string_view> may_differ = {},
                              std::string_view what = "checkpoint parameter",
-                             const parameter_list& defaults = {}) {
+                             const parameter_list& defaults = {},
+                             std::initializer_list<std::string_view> paths = {}) {
   auto exempt = [&](const std::string& name) {
     return std::find(may_differ.begin(), may_differ.end(), name) != may_differ.end();
+  };
+  auto same = [&](const std::string& name, const std::string& a, const std::string& b) {
+    if (a == b) return true;
+    if (a.empty() || b.empty() || std::find(paths.begin(), paths.end(), name) == paths.end())
+      return false;
+    std::error_code error;
+    const auto resolved = [&](const std::string& text) {
+      const auto absolute = std::filesystem::absolute(text, error);
+      return error ? absolute : std::filesystem::weakly_canonical(absolute, error);
+    };
+    const auto ca = resolved(a);
+    if (error) return false;
+    const auto cb = resolved(b);
+    return !error && ca == cb;
   };
   auto lookup = [](const parameter_list& list, const std::string& name) -> const std::string* {
     for (const auto& [key, value] : list)
@@ -581,7 +598,7 @@ inline void check_parameters(const parameter_list& saved, const parameter_list& 
       throw invalid_input(granum::detail::concat(what, " '", name, "' is '", value,
                                                  "' here but missing from the checkpoint"));
     }
-    if (*old != value)
+    if (!same(name, *old, value))
       throw invalid_input(granum::detail::concat(what, " '", name, "' is '", *old,
                                                  "' in the checkpoint but '", value, "' here"));
   }

@@ -101,14 +101,17 @@ inline std::vector<output_length> load_output_lengths(const io::checkpoint& c,
 /// The checkpoint at `path`, for a restart with parameters `current`: refuses (a
 /// parameter_conflict naming it) the first parameter that differs from the checkpoint's
 /// run.parameters, except those in may_differ and those the checkpoint lacks that are at their
-/// `defaults` value (io::check_parameters); malformed files as io::checkpoint::load does.
+/// `defaults` value, with the values of the parameters in `paths` compared as file paths
+/// (io::check_parameters); malformed files as io::checkpoint::load does.
 inline io::checkpoint load_for_restart(const std::string& path, const io::parameter_list& current,
                                        std::initializer_list<std::string_view> may_differ,
                                        std::string_view what = "parameter",
-                                       const io::parameter_list& defaults = {}) {
+                                       const io::parameter_list& defaults = {},
+                                       std::initializer_list<std::string_view> paths = {}) {
   io::checkpoint c = io::checkpoint::load(path);
   try {
-    io::check_parameters(c.parameters("run.parameters"), current, may_differ, what, defaults);
+    io::check_parameters(c.parameters("run.parameters"), current, may_differ, what, defaults,
+                         paths);
   } catch (const invalid_input& e) {
     throw parameter_conflict(detail::concat(path, ": ", e.what()));
   }
