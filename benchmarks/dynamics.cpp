@@ -5,6 +5,8 @@
 //                     dimension, energy tracking and background friction: what each path costs
 //                     and that a path pays nothing for what it does not use (undamped<Law>, no
 //                     background friction, energy tracking off)
+//   forces_skin       one force evaluation with the list's skin at 5 … 25 % of r_max: the
+//                     cost of the list's non-touching pairs
 //   list_build        one Verlet-list build (cells, sort, pair table)
 //   step              one velocity Verlet step with the box deforming, N = 1e3 … 1e6 (tiles of a
 //                     relaxed packing), 1 and 2 threads: cost per particle-step and its scaling
@@ -138,6 +140,29 @@ void forces(benchmark::State& state) {
   state.counters["pairs"] = double(sys.pairs().size());
 }
 
+/// One force evaluation of the seed scene (2D, double, energy flows on) with the list's skin at
+/// range(1)/100 of the largest radius: what a pair in the list costs (counters: pairs in the list,
+/// contacts among them). A smaller skin means fewer pairs, and more builds in a run.
+void forces_skin(benchmark::State& state) {
+  const auto& pk = packing_of<double, 2>(state.range(0));
+  auto p = pk.particles;
+  system_options o;
+  o.track_energy = true;
+  particle_system sys(
+      seed_law<double, 2>(), boundary::periodic_box<2, shear<2>>(shear<2>(pk.box_lengths, {0.001, 0.05})),
+      neighbor::verlet_list<2>({.skin_fraction = double(state.range(1)) / 100}),
+      damping::background_friction<double>(0.0294), o);
+  sys.prepare(p);
+  for (auto _ : state) {
+    sys.compute_forces(p);
+    benchmark::DoNotOptimize(p.forces().data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
+  state.counters["pairs"] = double(sys.pairs().size());
+  std::size_t touching = 0;
+  sys.for_each_contact(p, [&](const auto&...) { ++touching; });
+  state.counters["contacts"] = double(touching);
+}
 template <int D>
 void list_build(benchmark::State& state) {
   const auto& pk = packing_of<double, D>(state.range(0));
@@ -375,6 +400,10 @@ BENCHMARK(forces<double, 3, law_kind::linear, true>)
 BENCHMARK(forces<float, 3, law_kind::linear, true>)
     ->ArgsProduct({{seed_n}, {1}})
     ->ArgNames({"N", "energy"})
+    ->UseRealTime();
+BENCHMARK(forces_skin)
+    ->ArgsProduct({{seed_n}, {5, 10, 15, 25}})
+    ->ArgNames({"N", "skin_percent"})
     ->UseRealTime();
 BENCHMARK(list_build<2>)->Arg(seed_n)->ArgName("N")->UseRealTime();
 BENCHMARK(list_build<3>)->Arg(seed_n)->ArgName("N")->UseRealTime();

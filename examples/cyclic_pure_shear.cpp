@@ -88,10 +88,10 @@ struct seed_study_preset {
   }
 };
 /// Flags added after checkpoints existed whose defaults keep the older behaviour: frictionless,
-/// L_z fixed in 3D (plane strain), no preset.
-constexpr std::array<std::string_view, 5> flags_keeping_older_runs = {
+/// L_z fixed in 3D (plane strain), no preset, the preparation's compression rate.
+constexpr std::array<std::string_view, 6> flags_keeping_older_runs = {
     "--seed-study", "--friction", "--tangential-stiffness-ratio", "--tangential-damping-ratio",
-    "--third-axis"};
+    "--third-axis", "--compression-inertial-number"};
 
 /// The flags whose values the preset sets; one given beside it is recorded as an override.
 constexpr std::array<const char*, 7> seed_study_flags = {
@@ -164,6 +164,9 @@ config parse(int argc, char** argv) {
             "packing, of higher pressure)");
   cl.number("--relaxation-threshold", o.relaxation_threshold,
             "dynamics relaxation: until E_kin/E_pot is below this");
+  cl.number("--compression-inertial-number", o.compression_inertial_number,
+            "the preparation's compression rate, as the inertial number of the shrinking box "
+            "(the seed: 'slowly compressed')");
   cl.integer("--samples-per-cycle", c.samples_per_cycle, "trace rows per cycle", 1, many);
   cl.integer("--vtk-every", c.vtk_every, "a VTK snapshot every this many samples (0: none)", 0,
              many);
@@ -252,6 +255,7 @@ config parse(int argc, char** argv) {
       {o.background_damping < 0, "--background-damping must be non-negative"},
       {c.skin < 0, "--skin must be non-negative"},
       {!(o.relaxation_threshold > 0), "--relaxation-threshold must be positive"},
+      {!(o.compression_inertial_number > 0), "--compression-inertial-number must be positive"},
       {!(c.tolerance > 0), "--tolerance must be positive"},
       {c.statics() && c.precision == "float",
        "the static solvers run in double: drop --precision float"},
@@ -627,6 +631,7 @@ int run(const config& c) {
                  {"relaxation", c.relaxation},
                  {"friction", c.frictional() ? io::json(c.friction) : io::json("none")},
                  {"relaxation_threshold", o.relaxation_threshold},
+                 {"compression_inertial_number", o.compression_inertial_number},
                  {"input", c.input}});
   if (c.seed_study)
     summary["preset"] = {{"name", "seed-study"},

@@ -4,7 +4,8 @@ sweep of one factor of cyclic_pure_shear.
 
 A study varies one factor; every other setting is the base (the program's defaults unless given
 here). Each (setting, seed, N) is one run of cyclic_pure_shear in its own directory under --work;
-all runs of one (N, seed) start from the same packing, prepared once (packings/N<N>_s<seed>), so
+all runs of one (N, seed) start from the same packing, prepared once (packings/N<N>_s<seed>; a
+preparation reading other than the default makes its own, packings/N<N>_s<seed>_<reading>), so
 that a difference between settings is not a difference of packings. A run whose summary.json says
 "completed" with the cycles asked for is not run again; one that stopped with a checkpoint is
 resumed from it (--restart), any other is run from the start. Writes, for a study named NAME:
@@ -29,6 +30,10 @@ Factors (--factor) and the values --values takes (comma-separated):
               drive; absolute friction and/or a dashpot on the peculiar velocity)
   seed        the preparation's random seed                   e.g. 1,2,3,4
   particles   N                                               e.g. 2000,10000,40000
+  preparation how the packing is made (each its own packing of the same seed): default,
+              fire (FIRE relaxation: a higher initial pressure), compression=I (the compression's
+              inertial number, default 1e-3), threshold=X (the dynamics relaxation's E_kin/E_pot
+              stop, default 1e-8)
   rate        the inertial number of the shear                e.g. 1e-3,3e-4,1e-4,quasi-static
               (quasi-static: the rate's limit, athermal quasi-static steps with FIRE, the
               program's --strain-steps-per-cycle; checkpointed every cycle)
@@ -40,6 +45,12 @@ The studies of docs/fidelity.md, one line each (run under nice; --jobs 2 runs tw
       --amplitude 0.001 --values default,images-only-absolute,absolute,peculiar --particles 2000 --cycles 200
   nice -n 19 python3 benchmarks/studies/figure3.py --factor drive --name drive_g0.01 \
       --amplitude 0.01 --values default,images-only-absolute,absolute,peculiar --particles 2000 --cycles 200
+  nice -n 19 python3 benchmarks/studies/figure3.py --factor rate --name rate_g0.01_s3_c200 \
+      --amplitude 0.01 --seeds 3 --values 0.003,0.001,0.0003,quasi-static --particles 2000 --cycles 200
+  nice -n 19 python3 benchmarks/studies/figure3.py --factor preparation --name preparation_g0.01 \
+      --amplitude 0.01 --seeds 3 --values default,fire,compression=0.0001 --particles 2000 --cycles 100
+  nice -n 19 python3 benchmarks/studies/figure3.py --factor profile --name profile_g0.01 \
+      --amplitude 0.01 --seeds 3 --values one-sided,symmetric --particles 2000 --cycles 100
 
 usage: figure3.py --factor F --values V1,V2,... [--name NAME] [--amplitude G] [--profile P]
                   [--drive R] [--seeds 1,2] [--particles N] [--cycles C] [--inertial-number I]
@@ -94,7 +105,7 @@ READINGS = {
     "peculiar": ["--dashpot-velocity", "peculiar"],
     "absolute-peculiar": ["--friction-frame", "absolute", "--dashpot-velocity", "peculiar"],
 }
-FACTORS = ("amplitude", "profile", "drive", "seed", "particles", "rate")
+FACTORS = ("amplitude", "profile", "drive", "seed", "particles", "preparation", "rate")
 COLUMNS = ["setting", "seed", "N", "cycles", "p0", "p10", "p50", "p100", "p200", "p_limit",
            "limit_over_p0", "cycles_to_5pct", "max_ekin_over_epot", "quasi_static",
            "steps_per_cycle", "cpu_seconds", "wall_seconds", "status", "run"]
@@ -112,16 +123,36 @@ def number_text(x):
     return f"{x:g}"
 
 
+def preparation_flags(preparation):
+    """The program flags of a preparation reading (see --factor preparation)."""
+    if preparation == "default":
+        return []
+    if preparation == "fire":
+        return ["--relaxation", "fire"]
+    key, _, number = preparation.partition("=")
+    flag = {"compression": "--compression-inertial-number",
+            "threshold": "--relaxation-threshold"}.get(key)
+    try:
+        if flag and float(number) > 0:
+            return [flag, number]
+    except ValueError:
+        pass
+    raise StudyError(f"unknown preparation '{preparation}' (known: default, fire, compression=I, "
+                     "threshold=X with positive numbers)")
+
+
 def run_settings(args, value):
-    """(label, particles, seed, flags) of one setting of the factor, for each seed."""
+    """(label, particles, (seed, preparation), name, flags) of one setting of the factor, for
+    each seed."""
     base = {"amplitude": args.amplitude, "profile": args.profile, "drive": args.drive,
-            "particles": args.particles, "rate": args.inertial_number}
+            "particles": args.particles, "rate": args.inertial_number,
+            "preparation": "default"}
     seeds = args.seeds
     if args.factor == "seed":
         seeds = [int(value)]
     else:
         key = args.factor
-        base[key] = value if key in ("profile", "drive") or value == QUASI_STATIC else (
+        base[key] = value if key in ("profile", "drive", "preparation") or value == QUASI_STATIC else (
             int(value) if key == "particles" else float(value))
     if base["drive"] not in READINGS:
         raise StudyError(f"unknown drive reading '{base['drive']}' (known: {', '.join(READINGS)})")
@@ -135,7 +166,8 @@ def run_settings(args, value):
     flags = ["--amplitude", number_text(base["amplitude"]), "--profile", base["profile"],
              *rate_flags, *READINGS[base["drive"]]]
     name = f"g{number_text(base['amplitude'])}_{base['profile']}_{base['drive']}{rate_name}"
-    return [(value, base["particles"], seed, name, flags) for seed in seeds]
+    preparation_flags(base["preparation"])  # refuses an unknown reading before anything runs
+    return [(value, base["particles"], (seed, base["preparation"]), name, flags) for seed in seeds]
 
 
 def complete(summary_path, cycles):
@@ -147,11 +179,17 @@ def complete(summary_path, cycles):
     return s.get("status") == "completed" and s.get("parameters", {}).get("cycles") == cycles
 
 
-def longer_run(args, particles, seed, name):
+def packing_label(key):
+    """The directory label of a packing key (seed, preparation): s<seed>[_<preparation>]."""
+    seed, preparation = key
+    return f"s{seed}" if preparation == "default" else f"s{seed}_{preparation}"
+
+
+def longer_run(args, particles, key, name):
     """A completed run of the same setting with more cycles than asked, or None: its first
     cycles are those of the shorter run (the program's results do not depend on the run's
     length or its threads), so the study reads them instead of running again."""
-    parent = os.path.join(args.work, f"N{particles}_s{seed}")
+    parent = os.path.join(args.work, f"N{particles}_{packing_label(key)}")
     prefix = f"{name}_c"
     try:
         names = os.listdir(parent)
@@ -165,26 +203,30 @@ def longer_run(args, particles, seed, name):
     return None
 
 
-def prepare_packing(args, particles, seed):
-    """The packing of (N, seed): a run of one short ramp whose packing_initial.csv the runs read."""
-    directory = os.path.join(args.work, "packings", f"N{particles}_s{seed}")
+def prepare_packing(args, particles, key):
+    """The packing of (N, seed, preparation): a run of one short ramp whose packing_initial.csv
+    the runs read."""
+    seed, preparation = key
+    directory = os.path.join(args.work, "packings", f"N{particles}_{packing_label(key)}")
     packing = os.path.join(directory, "packing_initial.csv")
     if complete(os.path.join(directory, "summary.json"), 1):
         return packing
     command = [args.program, "--particles", str(particles), "--seed", str(seed), "--profile",
                "ramp", "--amplitude", "1e-6", "--steps-per-cycle", "20", "--samples-per-cycle",
-               "20", "--threads", "1", "--quiet", "--no-plots", "--output", directory]
+               "20", *preparation_flags(preparation), "--threads", "1", "--quiet", "--no-plots",
+               "--output", directory]
     if args.dry_run:
         print(" ".join(command))
         return packing
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
-        raise StudyError(f"preparing N = {particles}, seed {seed} failed: {result.stderr.strip()}")
+        raise StudyError(f"preparing N = {particles}, {packing_label(key)} failed: "
+                         f"{result.stderr.strip()}")
     return packing
 
 
-def run_directory(args, particles, seed, name):
-    return os.path.join(args.work, f"N{particles}_s{seed}", f"{name}_c{args.cycles}")
+def run_directory(args, particles, key, name):
+    return os.path.join(args.work, f"N{particles}_{packing_label(key)}", f"{name}_c{args.cycles}")
 
 
 def claim(directory):
@@ -210,13 +252,14 @@ def claim(directory):
             time.sleep(10)
 
 
-def run_one(args, particles, seed, name, flags, packing):
+def run_one(args, particles, key, name, flags, packing):
     """Runs (or resumes) one setting; returns its directory, or raises StudyError."""
-    directory = run_directory(args, particles, seed, name)
+    directory = run_directory(args, particles, key, name)
+    seed = key[0]
     summary = os.path.join(directory, "summary.json")
     if complete(summary, args.cycles):
         return directory, "reused"
-    longer = longer_run(args, particles, seed, name)
+    longer = longer_run(args, particles, key, name)
     if longer:
         return longer, "reused"
     if args.dry_run:
@@ -423,9 +466,9 @@ def main():
         name = args.name or args.factor
         plan = [r for v in values for r in run_settings(args, v)]
         packings = {}
-        for _, particles, seed, _, _ in plan:
-            if (particles, seed) not in packings and not args.report:
-                packings[particles, seed] = prepare_packing(args, particles, seed)
+        for _, particles, key, _, _ in plan:
+            if (particles, key) not in packings and not args.report:
+                packings[particles, key] = prepare_packing(args, particles, key)
         if args.report:
             found = [(r, longer_run(args, r[1], r[2], r[3]) or run_directory(args, r[1], r[2], r[3]))
                      for r in plan]
@@ -435,9 +478,9 @@ def main():
                 raise StudyError("--report: no run of the study has a cycles.csv yet")
         else:
             with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-                futures = [pool.submit(run_one, args, particles, seed, run_name, flags,
-                                       packings[particles, seed])
-                           for _, particles, seed, run_name, flags in plan]
+                futures = [pool.submit(run_one, args, particles, key, run_name, flags,
+                                       packings[particles, key])
+                           for _, particles, key, run_name, flags in plan]
                 done = [f.result() for f in futures]
         if args.dry_run:
             return 0
@@ -446,11 +489,11 @@ def main():
         with open(table, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=COLUMNS)
             w.writeheader()
-            for (setting, particles, seed, _, _), (directory, _) in zip(plan, done):
-                w.writerow({"setting": setting, **measures(directory, args, seed, particles)})
+            for (setting, particles, key, _, _), (directory, _) in zip(plan, done):
+                w.writerow({"setting": setting, **measures(directory, args, key[0], particles)})
         plot(os.path.join(args.output, f"{name}.png"), args.factor,
-             [(setting, seed, directory)
-              for (setting, _, seed, _, _), (directory, _) in zip(plan, done)], args.cycles)
+             [(setting, key[0], directory)
+              for (setting, _, key, _, _), (directory, _) in zip(plan, done)], args.cycles)
         counts = {h: sum(1 for _, how in done if how == h)
                   for h in ("ran", "resumed", "reused", "reported")}
         what = (f"{counts['reported']} reported" if args.report else

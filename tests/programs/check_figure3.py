@@ -124,6 +124,34 @@ def main():
           f"a second invocation reuses the finished runs ({r.stdout.strip()[-80:]})")
     if len(sys.argv) >= 6:
         check_fit(python, sys.argv[4], sys.argv[5], rows[0], tool, scratch)
+    # a preparation reading makes its own packing; the rate's quasi-static limit runs FIRE steps
+    r = subprocess.run([python, tool, "--smoke", "--factor", "preparation", "--values", "fire",
+                        "--seeds", "3", "--program", program, "--work", scratch, "--output",
+                        scratch, "--name", "smoke_preparation"], capture_output=True, text=True)
+    check(r.returncode == 0 and os.path.isfile(os.path.join(
+              scratch, "packings", "N60_s3_fire", "packing_initial.csv")),
+          f"--factor preparation prepares packings/N60_s3_fire ({r.stderr.strip()[-300:]})")
+    with open(os.path.join(scratch, "smoke_preparation.csv"), newline="") as f:
+        fire = list(csv.DictReader(f))
+    check(len(fire) == 1 and fire[0]["setting"] == "fire" and fire[0]["p0"] != rows[0]["p0"]
+          and "N60_s3_fire" in fire[0]["run"],
+          "the FIRE-relaxed packing is another packing (another p0), run in its own directory")
+    r = subprocess.run([python, tool, "--smoke", "--factor", "rate", "--values", "quasi-static",
+                        "--seeds", "3", "--program", program, "--work", scratch, "--output",
+                        scratch, "--name", "smoke_qs"], capture_output=True, text=True)
+    with open(os.path.join(scratch, "smoke_qs.csv"), newline="") as f:
+        qs = list(csv.DictReader(f))
+    check(r.returncode == 0 and len(qs) == 1 and qs[0]["run"].endswith("_qs_c3")
+          and qs[0]["quasi_static"] == "1"
+          and abs(float(qs[0]["p0"]) - float(rows[0]["p0"])) <= 1e-3 * float(rows[0]["p0"]),
+          f"--factor rate quasi-static runs FIRE steps from the same packing (p0 of its first "
+          f"minimum {qs[0]['p0'] if qs else '-'} against {rows[0]['p0']}) "
+          f"({r.stderr.strip()[-300:]})")
+    r = subprocess.run([python, tool, "--smoke", "--factor", "preparation", "--values",
+                        "compression=-1", "--program", program, "--work", scratch, "--output",
+                        scratch], capture_output=True, text=True)
+    check(r.returncode == 1 and "unknown preparation 'compression=-1'" in r.stderr,
+          "a preparation reading with a bad number is refused by name")
     r = subprocess.run([python, tool, "--smoke", "--factor", "drive", "--values", "sideways",
                         "--program", program, "--work", scratch, "--output", scratch],
                        capture_output=True, text=True)
