@@ -320,11 +320,17 @@ std::string duration_text(double seconds) {
 struct cost_estimate {
   std::size_t steps = 0;        ///< steps left (statics: minimisations left)
   double particle_steps = 0;    ///< steps × particles
-  std::size_t timed_steps = 0;  ///< steps (statics: strain steps) of the timed burst
+  std::size_t timed_steps = 0;  ///< steps (statics: strain steps) of the timed burst; 0: none
   double timed_seconds = 0;     ///< its wall time
   double seconds() const { return double(steps) * timed_seconds / double(timed_steps); }
 
   io::json description(bool statics, std::size_t particles) const {
+    if (timed_steps == 0)
+      return {{"steps", steps},
+              {"particle_steps", particle_steps},
+              {"method", granum::detail::concat("not timed: the run is ", steps,
+                                        " minimisations, and timing one would add about 1/",
+                                        steps, " of its cost")}};
     io::json j = {{"steps", steps},
                   {"particle_steps", particle_steps},
                   {"seconds", seconds()},
@@ -346,7 +352,12 @@ struct cost_estimate {
 
   std::string text(bool statics, std::size_t particles) const {
     char line[256];
-    if (statics)
+    if (timed_steps == 0)
+      std::snprintf(line, sizeof line,
+                    "cost estimate: not timed (%zu minimisations of %zu particles: timing one "
+                    "would add about 1/%zu of the run)",
+                    steps, particles, steps);
+    else if (statics)
       std::snprintf(line, sizeof line,
                     "cost estimate: %zu minimisations of %zu particles, about %s at %.3g s each "
                     "(one strain step timed)",
@@ -388,13 +399,19 @@ cost_estimate time_dynamics(System& trial, Particles q, double dt, std::size_t s
   return e;
 }
 
-/// Times one strain step of the quasi-static protocol on copies, as time_dynamics does.
+/// A static run of at most this many minimisations is not timed beforehand: one strain step on
+/// a copy would add a fifth or more to its cost (the seed's 1e-5 step: half).
+constexpr std::size_t untimed_minimisations = 4;
+
+/// Times one strain step of the quasi-static protocol on copies, as time_dynamics does; not for
+/// runs of untimed_minimisations or fewer (timed_steps = 0).
 template <class System, class Particles, class Solver>
 cost_estimate time_statics(System& trial, Particles q, const quasi_static<Solver>& protocol,
                            std::size_t minimisations_left) {
   cost_estimate e;
   e.steps = minimisations_left;
   e.particle_steps = double(minimisations_left) * double(q.size());
+  if (minimisations_left <= untimed_minimisations) return e;
   trial.prepare(q);
   const auto start = std::chrono::steady_clock::now();
   trial.advance_to(trial.boundary().time() + trial.boundary().protocol().period() /

@@ -149,6 +149,26 @@ TEST_CASE("every minimiser brings a random packing to a relative residual of 1e-
 #endif
 }
 
+TEST_CASE("FIRE below the floor of rounding stops as stalled, long before max_iterations") {
+  for (int variant = 0; variant < 2; ++variant) {
+    auto s = testing::random_disks<2>(120, 0.88, 41);
+    auto sys = make_system<2>(s.lengths);
+    gm::convergence c = gm::convergence::relative(1e-19);  // below ε_mach: unreachable
+    c.max_iterations = 1'000'000;
+    auto run = [&](auto solver) {
+      solver.parameters.stall_iterations = 5000;
+      return gm::minimize(sys, s.p, solver, c);
+    };
+    const auto result = variant == 0 ? run(gm::fire{}) : run(gm::fire2{});
+    MESSAGE(result.solver, ": ", std::string(to_string(result.status)), " after ",
+            result.iterations, " iterations, residual ", result.residual, ": ", result.message);
+    CHECK(result.status == run_status::not_converged);
+    CHECK(result.message.find("stalled") != std::string::npos);
+    CHECK(result.residual < 1e-12);  // it did get to the floor first
+    CHECK(result.iterations < 100'000);
+  }
+}
+
 TEST_CASE("descent methods never raise the energy") {
   check_monotone(gm::gradient_descent{});
   check_monotone(gm::nonlinear_cg{});

@@ -324,6 +324,18 @@ def main():
     costs = rows(os.path.join(static, "solver_steps.csv"))
     check(len(costs) == 2 * 20 + 1 and all(c["status"] == "converged" for c in costs),
           "solver_steps.csv: one converged minimisation per strain step")
+    check("seconds_per_strain_step" in static_summary.get("cost_estimate", {}),
+          "a static run of 41 minimisations is timed beforehand")
+    single = os.path.join(scratch, "static_single")
+    r = run(program, "--particles", "150", "--profile", "ramp", "--amplitude", "1e-5",
+            "--cycles", "1", "--strain-steps-per-cycle", "1", "--solver", "fire", "--output",
+            single, "--no-plots", "--threads", "1")
+    single_cost = json.load(open(os.path.join(single, "summary.json"))).get("cost_estimate", {}) \
+        if r.returncode == 0 else {}
+    check(single_cost.get("steps") == 2 and "seconds" not in single_cost
+          and single_cost.get("method", "").startswith("not timed")
+          and "cost estimate: not timed" in r.stderr,
+          "a static run of 2 minimisations is not timed beforehand, and says so")
     moduli = json.load(open(os.path.join(static, "moduli.json")))
     check(moduli["bulk_modulus_B"] > moduli["shear_modulus_G"] > 0, "moduli.json: B > G > 0")
 

@@ -51,6 +51,11 @@ struct fire_parameters {
   double max_move_fraction = 0.1;  ///< largest move per step and component, in r_min
   double max_move = 0;             ///< the same as a length [m]; overrides the fraction if > 0
   fire_masses masses = fire_masses::physical;
+  /// A run whose smallest residual has not fallen by 1 % for this many iterations, and for as
+  /// many as it took to reach it, stops as not converged (stalled): its tolerance lies below
+  /// what the rounding of the force sums lets it reach (near 5e-11 of the mean contact force
+  /// on 10 000 disks at the seed's pressure), or it circles. 0: only max_iterations stops it.
+  std::size_t stall_iterations = 50'000;
 
   /// Bitzek et al. 2006.
   static fire_parameters bitzek2006() { return {}; }
@@ -114,6 +119,8 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
   double dt = dt0, alpha = par.alpha_start;
   std::size_t last_uphill = 0, uphill_run = 0;
   const bool euler = par.integrator == fire_integrator::semi_implicit_euler;
+  double best = std::numeric_limits<double>::infinity();  // the smallest residual, and when
+  std::size_t best_at = 0;
   for (std::size_t it = 1; it <= c.max_iterations; ++it) {
     const field<D>& f = l.force();
     const double power = dot(f, v);
@@ -173,6 +180,18 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
     }
     if (converged_after(l, it, c, previous_energy, r)) return r;
     previous_energy = l.energy();
+    if (r.residual < 0.99 * best) {
+      best = r.residual;
+      best_at = it;
+    } else if (par.stall_iterations > 0 && c.test != criterion::energy &&
+               it - best_at > std::max(par.stall_iterations, best_at)) {
+      close(r, l, run_status::not_converged,
+            granum::detail::concat(name, " stalled: its smallest residual, ", best,
+                                   " at iteration ", best_at, ", has not fallen by 1 % in the ",
+                                   it - best_at, " iterations since; the tolerance ", c.tolerance,
+                                   " may lie below what the rounding of the force sums allows"));
+      return r;
+    }
   }
   close(r, l, run_status::not_converged,
         limit_message(name, r.iterations, r.residual, c.tolerance));
