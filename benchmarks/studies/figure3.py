@@ -70,9 +70,9 @@ from concurrent.futures import ThreadPoolExecutor
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-def ensure_plotting_python():
-    """Re-runs this script with an interpreter that has numpy and matplotlib, found the way the
-    programs find theirs: $GRANUM_PYTHON, /usr/bin/python3, python3."""
+def ensure_plotting_python(script=None):
+    """Re-runs `script` (this one by default) with an interpreter that has numpy and matplotlib,
+    found the way the programs find theirs: $GRANUM_PYTHON, /usr/bin/python3, python3."""
     try:
         import matplotlib  # noqa: F401
         import numpy  # noqa: F401
@@ -90,7 +90,8 @@ def ensure_plotting_python():
                                capture_output=True)
         if probe.returncode == 0:
             env = dict(os.environ, GRANUM_FIGURE3_REEXEC="1")
-            os.execvpe(candidate, [candidate, os.path.abspath(__file__), *sys.argv[1:]], env)
+            os.execvpe(candidate, [candidate, os.path.abspath(script or __file__), *sys.argv[1:]],
+                       env)
     sys.exit("figure3.py: no Python interpreter with numpy and matplotlib found (tried "
              "$GRANUM_PYTHON, /usr/bin/python3, python3); install python3-matplotlib or set "
              "GRANUM_PYTHON")

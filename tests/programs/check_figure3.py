@@ -152,6 +152,24 @@ def main():
                         scratch], capture_output=True, text=True)
     check(r.returncode == 1 and "unknown preparation 'compression=-1'" in r.stderr,
           "a preparation reading with a bad number is refused by name")
+    # the strain-step study beside it: one row per (seed, S), the finest S its own reference
+    steps_tool = os.path.join(os.path.dirname(os.path.abspath(tool)), "strain_steps.py")
+    r = subprocess.run([python, steps_tool, "--particles", "60", "--seeds", "3,4", "--steps",
+                        "80,160", "--cycles", "2", "--from-cycle", "1", "--program", program,
+                        "--work", scratch, "--output", scratch, "--name", "smoke_steps"],
+                       capture_output=True, text=True)
+    steps_rows = []
+    if r.returncode == 0:
+        with open(os.path.join(scratch, "smoke_steps.csv"), newline="") as f:
+            steps_rows = list(csv.DictReader(f))
+    check(sorted((q["seed"], int(q["strain_steps_per_cycle"])) for q in steps_rows)
+          == [("3", 80), ("3", 160), ("4", 80), ("4", 160)],
+          f"strain_steps.py: a row per seed and step count ({r.stderr.strip()[-300:]})")
+    finest = [q for q in steps_rows if q["strain_steps_per_cycle"] == "160"]
+    check(finest and all(float(q["rms_p_shape_vs_finest"]) == 0
+                         and float(q["rms_tau_over_p_vs_finest"]) == 0 for q in finest)
+          and os.path.isfile(os.path.join(scratch, "smoke_steps.png")),
+          "strain_steps.py: the finest step count is its own reference (RMS 0); a PNG")
     r = subprocess.run([python, tool, "--smoke", "--factor", "drive", "--values", "sideways",
                         "--program", program, "--work", scratch, "--output", scratch],
                        capture_output=True, text=True)
