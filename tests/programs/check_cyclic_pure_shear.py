@@ -352,6 +352,7 @@ def main():
                          (["--solver", "cg", "--precision", "float"], "double"),
                          (["--friction", "-0.1"], "--friction"),
                          (["--third-axis", "shares"], "--third-axis"),
+                         (["--compression-inertial-number", "0"], "--compression-inertial-number"),
                          (["--friction", "0.5", "--solver", "fire"], "--solver fire2"),
                          (["--friction", "0.5", "--solver", "fire2", "--warm-start", "on"], "--warm-start on"),
                          # hostile values: malformed, non-finite, out of range, empty
