@@ -5,11 +5,11 @@ solver at several --strain-steps-per-cycle on the same packings, and what change
 For each packing (seed) and step count S, one run of C cycles (`--solver fire` unless --solver
 says otherwise), in WORK/N<N>_s<seed>/g<g>_<solver>_S<S>_c<C>; a finished run is reused, a stopped
 one resumed from its checkpoint (written every cycle). Then, per run:
-  events per cycle  strain steps whose shear stress moves against the elastic response
-                    (Δτ Δγ of the other sign than most steps') more steeply than the median
-                    elastic slope |Δτ/Δγ|: the stress drops of plastic events (a smooth,
-                    reversible softening, whose Δτ shrinks with Δγ, is not counted), the usual
-                    count of
+  events per cycle  runs of consecutive strain steps whose shear stress moves against the
+                    elastic response (Δτ Δγ of the other sign than most steps') more steeply
+                    than the median elastic slope |Δτ/Δγ|: the stress drops of plastic events
+                    (a smooth, reversible softening, whose Δτ shrinks with Δγ, is not counted;
+                    a drop resolved over several steps counts once), the usual count of
                     athermal quasi-static shear; a step can hold several events, so the count
                     is a lower bound that rises with S until one step holds at most one
   loops             p(γ) and τ/p(γ) averaged over the cycles from --from-cycle on, at the 80
@@ -85,8 +85,11 @@ def analyse(directory, steps, first_cycle):
     # a drop steeper than the median elastic slope: an event's drop does not shrink with the
     # step, a smooth (reversible) softening's does
     stiff = np.median(slope[moving & (slope > 0)]) if np.any(moving & (slope > 0)) else 0.0
-    drops = moving & (slope < -stiff)
-    events = drops.reshape(cycles, steps).sum(axis=1)
+    drops = (moving & (slope < -stiff)).reshape(cycles, steps)
+    # an event is a run of consecutive drop steps: one drop resolved over several finer steps
+    # counts once
+    starts = drops & ~np.concatenate([np.zeros((cycles, 1), bool), drops[:, :-1]], axis=1)
+    events = starts.sum(axis=1)
     keep = range(min(first_cycle, cycles - 1), cycles)
     stride = steps // PHASES
     rows = [c * steps + k * stride for c in keep for k in range(PHASES)]
