@@ -99,13 +99,25 @@ using shear = boundary::pure_shear<D, boundary::one_sided_cosine>;
 
 template <class Law, class Damping, class S, int D>
 auto seed_system(const prepare::packing<S, D>& pk, Law law, Damping damping, bool track,
-                 int threads) {
+                 int threads, neighbor::verlet_list_options list = {}) {
   system_options o;
   o.track_energy = track;
   o.threads = threads;
   return particle_system(
       std::move(law), boundary::periodic_box<D, shear<D>>(shear<D>(pk.box_lengths, {0.001, 0.05})),
-      neighbor::verlet_list<D>{}, std::move(damping), o);
+      neighbor::verlet_list<D>(list), std::move(damping), o);
+}
+
+/// The benchmark's loop over force evaluations of a prepared system; counter: pairs in the list.
+template <class System, class Particles>
+void time_forces(benchmark::State& state, System& sys, Particles& p) {
+  sys.prepare(p);
+  for (auto _ : state) {
+    sys.compute_forces(p);
+    benchmark::DoNotOptimize(p.forces().data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
+  state.counters["pairs"] = double(sys.pairs().size());
 }
 
 enum class law_kind { linear, undamped_linear, hertz };
@@ -131,13 +143,7 @@ void forces(benchmark::State& state) {
     }
   }();
   auto sys = seed_system(pk, law, damping, state.range(1) != 0, 1);
-  sys.prepare(p);
-  for (auto _ : state) {
-    sys.compute_forces(p);
-    benchmark::DoNotOptimize(p.forces().data());
-  }
-  state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
-  state.counters["pairs"] = double(sys.pairs().size());
+  time_forces(state, sys, p);
 }
 
 /// One force evaluation of the seed scene (2D, double, energy flows on) with the list's skin at
@@ -146,19 +152,9 @@ void forces(benchmark::State& state) {
 void forces_skin(benchmark::State& state) {
   const auto& pk = packing_of<double, 2>(state.range(0));
   auto p = pk.particles;
-  system_options o;
-  o.track_energy = true;
-  particle_system sys(
-      seed_law<double, 2>(), boundary::periodic_box<2, shear<2>>(shear<2>(pk.box_lengths, {0.001, 0.05})),
-      neighbor::verlet_list<2>({.skin_fraction = double(state.range(1)) / 100}),
-      damping::background_friction<double>(0.0294), o);
-  sys.prepare(p);
-  for (auto _ : state) {
-    sys.compute_forces(p);
-    benchmark::DoNotOptimize(p.forces().data());
-  }
-  state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
-  state.counters["pairs"] = double(sys.pairs().size());
+  auto sys = seed_system(pk, seed_law<double, 2>(), damping::background_friction<double>(0.0294),
+                         true, 1, {.skin_fraction = double(state.range(1)) / 100});
+  time_forces(state, sys, p);
   std::size_t touching = 0;
   sys.for_each_contact(p, [&](const auto&...) { ++touching; });
   state.counters["contacts"] = double(touching);
