@@ -54,6 +54,7 @@ struct config {
   std::size_t samples_per_cycle = 80, strain_steps_per_cycle = 80, vtk_every = 0,
               contacts_every = 0, checkpoint_every = 0;
   std::string restart, preconditioner = "block_jacobi", warm_start = "off";
+  std::string fire_masses = "solver";  // FIRE's masses: the solver's default, uniform, physical
   // friction (--friction): μ < 0 is a frictionless run; k_t = ratio k_n, γ_t = ratio γ_n
   double friction = -1, tangential_stiffness_ratio = 2.0 / 7.0, tangential_damping_ratio = 1.0;
   std::string drive = "affine", friction_frame = "affine", dashpot = "full";
@@ -89,9 +90,10 @@ struct seed_study_preset {
 };
 /// Flags added after checkpoints existed whose defaults keep the older behaviour: frictionless,
 /// L_z fixed in 3D (plane strain), no preset, the preparation's compression rate.
-constexpr std::array<std::string_view, 6> flags_keeping_older_runs = {
+/// (--fire-masses: only where no FIRE minimisation runs; parse() says where it does.)
+constexpr std::array<std::string_view, 7> flags_keeping_older_runs = {
     "--seed-study", "--friction", "--tangential-stiffness-ratio", "--tangential-damping-ratio",
-    "--third-axis", "--compression-inertial-number"};
+    "--third-axis", "--compression-inertial-number", "--fire-masses"};
 
 /// The flags whose values the preset sets; one given beside it is recorded as an override.
 constexpr std::array<const char*, 7> seed_study_flags = {
@@ -178,6 +180,10 @@ config parse(int argc, char** argv) {
             "static solvers with Newton steps: preconditioner of the inner CG");
   cl.choice("--warm-start", c.warm_start, {"on", "off"},
             "static solvers: start each strain step from the previous step's non-affine response");
+  cl.choice("--fire-masses", c.fire_masses, {"solver", "uniform", "physical"},
+            "static solvers with FIRE steps (fire, fire2, fire-newton): the masses of FIRE's "
+            "dynamics; solver: uniform for fire and fire-newton, the particles' for fire2 (as "
+            "LAMMPS)");
   cl.integer("--strain-steps-per-cycle", c.strain_steps_per_cycle,
              "strain steps per cycle of a static solver; costs go to solver_steps.csv", 1, many);
   cl.number("--tolerance", c.tolerance,
@@ -218,6 +224,11 @@ config parse(int argc, char** argv) {
         std::end(flags_keeping_older_runs))
       c.flag_defaults.emplace_back(flag, value);
   if (!cl.parse(argc, argv)) std::exit(0);
+  // before --fire-masses, fire and fire-newton ran on the particles' masses: a checkpoint of
+  // theirs without the flag resumes only with --fire-masses physical
+  if (c.solver == "fire" || c.solver == "fire-newton")
+    for (auto& [flag, value] : c.flag_defaults)
+      if (flag == "--fire-masses") value = "physical";
   if (c.seed_study) {  // before the flags are recorded, so that a restart checks the preset's
     for (const std::string flag : seed_study_flags)
       if (cl.given(flag)) c.preset_overrides.push_back(flag);
@@ -533,13 +544,19 @@ int run(const config& c) {
   // a frictional system is relaxed by FIRE 2.0 alone (forces and torques; parse() checks it)
   const auto quasi_static_protocol = [&] {
     if constexpr (Frictional) {
-      return quasi_static<minimize::fire2>{steps_per_cycle, minimize::fire2{},
+      minimize::fire2 relax;
+      if (c.fire_masses != "solver")
+        relax.parameters.masses = minimize::fire_masses_named(c.fire_masses);
+      return quasi_static<minimize::fire2>{steps_per_cycle, relax,
                                            convergence::relative(c.tolerance)};
     } else {
-      return quasi_static<minimize::any_minimizer>{
-          steps_per_cycle,
-          minimize::make_minimizer(c.solver, minimize::preconditioner_named(c.preconditioner)),
-          convergence::relative(c.tolerance), false, c.warm_start == "on"};
+      auto solver =
+          minimize::make_minimizer(c.solver, minimize::preconditioner_named(c.preconditioner));
+      if (c.fire_masses != "solver")
+        minimize::set_fire_masses(solver, minimize::fire_masses_named(c.fire_masses));
+      return quasi_static<minimize::any_minimizer>{steps_per_cycle, solver,
+                                                   convergence::relative(c.tolerance), false,
+                                                   c.warm_start == "on"};
     }
   };
 
@@ -650,6 +667,12 @@ int run(const config& c) {
                  {"relaxation_threshold", o.relaxation_threshold},
                  {"compression_inertial_number", o.compression_inertial_number},
                  {"input", c.input}});
+  if (c.statics())
+    params["fire_masses"] = c.solver == "fire" || c.solver == "fire-newton" || c.solver == "fire2"
+                                ? (c.fire_masses != "solver" ? c.fire_masses
+                                   : c.solver == "fire2"     ? "physical"
+                                                             : "uniform")
+                                : "none";
   if (c.seed_study)
     summary["preset"] = {{"name", "seed-study"},
                          {"values", seed_study_preset{}.description()},

@@ -200,6 +200,41 @@ TEST_CASE("all minimisers reach the same energy on a stable packing") {
   CHECK_THROWS_AS(gm::make_minimizer("newton"), invalid_input);
 }
 
+TEST_CASE("FIRE's masses are a metric: uniform and physical masses reach one minimum") {
+  // fire defaults to uniform masses, fire2 to the particles' (as LAMMPS); both choices relax a
+  // jittered stable packing to the same minimum, the choice only changes the path
+  CHECK(gm::fire{}.parameters.masses == gm::fire_masses::uniform);
+  CHECK(gm::fire2{}.parameters.masses == gm::fire_masses::physical);
+  CHECK(gm::fire_masses_named("physical") == gm::fire_masses::physical);
+  CHECK_THROWS_WITH_AS(gm::fire_masses_named("heavy"),
+                       doctest::Contains("unknown FIRE masses 'heavy'"), invalid_input);
+  auto hybrid = gm::make_minimizer("fire-newton");
+  gm::set_fire_masses(hybrid, gm::fire_masses::physical);
+  CHECK(std::get<gm::fire_newton>(hybrid).through.parameters.masses ==
+        gm::fire_masses::physical);
+
+  auto s = testing::random_disks<2>(150, 0.88, 53);
+  auto sys = make_system<2>(s.lengths);
+  REQUIRE(gm::minimize(sys, s.p, gm::fire2{}, gm::convergence::relative(1e-12)).converged());
+  const double reference = sys.potential_energy(s.p);
+  testing::jitter<2>(s.p, s.lengths, 1e-3 * testing::min_radius, 7);
+  for (auto masses : {gm::fire_masses::uniform, gm::fire_masses::physical}) {
+    for (int variant = 0; variant < 2; ++variant) {
+      auto p = s.p;
+      auto local = make_system<2>(s.lengths);
+      gm::fire f;
+      gm::fire2 f2;
+      f.parameters.masses = f2.parameters.masses = masses;
+      const auto r = variant == 0 ? gm::minimize(local, p, f, gm::convergence::relative(1e-10))
+                                  : gm::minimize(local, p, f2, gm::convergence::relative(1e-10));
+      REQUIRE(r.converged());
+      MESSAGE(std::string(r.solver), " on ", std::string(gm::to_string(masses)), " masses: ",
+              r.iterations, " iterations");
+      CHECK(r.energy == doctest::Approx(reference).epsilon(1e-10));
+    }
+  }
+}
+
 TEST_CASE("Steihaug CG: interior Newton step, boundary, negative curvature") {
   using F = gm::field<2>;
   auto with = [](const Eigen::Matrix2d& h) { return [h](const F& v, F& out) { out = h * v; }; };

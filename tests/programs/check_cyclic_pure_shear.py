@@ -336,6 +336,27 @@ def main():
           and single_cost.get("method", "").startswith("not timed")
           and "cost estimate: not timed" in r.stderr,
           "a static run of 2 minimisations is not timed beforehand, and says so")
+    # FIRE's masses: a metric, uniform for fire by default, the particles' for fire2; an
+    # elastic step reaches one minimum on either
+    check(static_summary["parameters"].get("fire_masses") == "physical",
+          "summary.json: fire2 runs on the particles' masses")
+    heavy = os.path.join(scratch, "static_single_physical")
+    r = run(program, "--particles", "150", "--profile", "ramp", "--amplitude", "1e-5",
+            "--cycles", "1", "--strain-steps-per-cycle", "1", "--solver", "fire", "--output",
+            heavy, "--no-plots", "--threads", "1", "--fire-masses", "physical")
+    check(r.returncode == 0, f"--fire-masses physical runs ({r.stderr.strip()[-200:]})")
+    if r.returncode == 0 and os.path.isfile(os.path.join(single, "summary.json")):
+        light_summary = json.load(open(os.path.join(single, "summary.json")))
+        heavy_summary = json.load(open(os.path.join(heavy, "summary.json")))
+        check((light_summary["parameters"].get("fire_masses"),
+               heavy_summary["parameters"].get("fire_masses")) == ("uniform", "physical"),
+              "summary.json records fire's masses: uniform by default, physical when asked")
+        light, heavy_rows = rows(os.path.join(single, "solver_steps.csv")), \
+            rows(os.path.join(heavy, "solver_steps.csv"))
+        e_light, e_heavy = float(light[-1]["energy"]), float(heavy_rows[-1]["energy"])
+        check(abs(e_light - e_heavy) <= 1e-9 * abs(e_light),
+              f"uniform and physical masses reach one minimum on an elastic step "
+              f"(E {e_light:.12g} and {e_heavy:.12g} J)")
     moduli = json.load(open(os.path.join(static, "moduli.json")))
     check(moduli["bulk_modulus_B"] > moduli["shear_modulus_G"] > 0, "moduli.json: B > G > 0")
 

@@ -18,13 +18,18 @@
 // Lengths differ from LAMMPS on purpose: the largest move per step and component defaults to
 // 0.1 r_min (LAMMPS: 0.1 distance units, which in SI units is 0.1 m — ten disk radii). Δt_MD
 // defaults to t_c/50 of the lightest pair at the stiffest contact, t_c = π sqrt(m*/κ_max),
-// m* = m_min/2 (the seed's Δt = 1.3e-5 s for its Table 1). Masses are the particles' by default
-// (as LAMMPS); uniform masses (m = 1) are an option, FIRE being a minimiser and not dynamics.
+// m* = m_min/2 (the seed's Δt = 1.3e-5 s for its Table 1).
+// Masses: FIRE is a minimiser, not dynamics, and its masses are a metric. `fire` gives every
+// particle the same mass (fire_masses::uniform, m = 1; Δt_MD then follows from κ_max alone):
+// heavy particles no longer lag the light ones that set Δt, and on the seed's packings (radii
+// 3.7–7.4 mm, masses over a factor 4) it takes 30–40 % fewer iterations than with the
+// particles' masses (docs/minimize.md). `fire2` keeps the particles' masses, as LAMMPS.
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <string_view>
 
 #include "granum/concepts/landscape.hpp"
 #include "granum/concepts/minimizer.hpp"
@@ -34,6 +39,17 @@ namespace granum::minimize {
 
 enum class fire_integrator { semi_implicit_euler, velocity_verlet };
 enum class fire_masses { physical, uniform };
+
+inline const char* to_string(fire_masses m) noexcept {
+  return m == fire_masses::uniform ? "uniform" : "physical";
+}
+
+inline fire_masses fire_masses_named(std::string_view name) {
+  if (name == "uniform") return fire_masses::uniform;
+  if (name == "physical") return fire_masses::physical;
+  throw invalid_input(
+      granum::detail::concat("unknown FIRE masses '", name, "'; expected uniform or physical"));
+}
 
 struct fire_parameters {
   double time_step = 0;              ///< Δt_MD [s]; 0: t_c/50 (see above)
@@ -57,8 +73,12 @@ struct fire_parameters {
   /// on 10 000 disks at the seed's pressure), or it circles. 0: only max_iterations stops it.
   std::size_t stall_iterations = 50'000;
 
-  /// Bitzek et al. 2006.
-  static fire_parameters bitzek2006() { return {}; }
+  /// Bitzek et al. 2006, with uniform masses.
+  static fire_parameters bitzek2006() {
+    fire_parameters p;
+    p.masses = fire_masses::uniform;
+    return p;
+  }
   /// Guénolé et al. 2020 (LAMMPS's defaults, lengths in r_min).
   static fire_parameters guenole2020() {
     fire_parameters p;

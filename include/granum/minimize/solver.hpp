@@ -9,6 +9,7 @@
 
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <variant>
 
 #include "granum/core/error.hpp"
@@ -68,6 +69,20 @@ inline any_minimizer make_minimizer(std::string_view name,
 #endif
   throw invalid_input(granum::detail::concat("unknown minimiser '", name, "'; expected one of ",
                                              minimizer_names()));
+}
+
+/// Sets the masses of a FIRE minimiser's dynamics (fire, fire2, and fire-newton's FIRE phase);
+/// the other minimisers have none and are left as they are.
+inline void set_fire_masses(any_minimizer& m, fire_masses masses) {
+  std::visit(
+      [&](auto& solver) {
+        using M = std::decay_t<decltype(solver)>;
+        if constexpr (std::is_same_v<M, fire_newton>)
+          solver.through.parameters.masses = masses;
+        else if constexpr (std::is_same_v<M, fire> || std::is_same_v<M, fire2>)
+          solver.parameters.masses = masses;
+      },
+      m);
 }
 
 inline const char* name(const any_minimizer& m) {
