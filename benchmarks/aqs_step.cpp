@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/SparseCholesky>
+
 #include <granum/granum.hpp>
 #include <granum/io/lammps_data.hpp>
 #include <granum/minimize/minimize.hpp>
@@ -111,6 +113,38 @@ int main(int argc, char** argv) {
         "force evaluation (landscape, with energy): %.3f ms; with curvature kept: see HVP; "
         "Hessian-vector product: %.3f ms; system::compute_forces: %.3f ms; contacts %zu\n",
         1e3 * eval, 1e3 * hvp, 1e3 * core, l.state().contacts);
+    // what a sparse direct preconditioner would cost: the assembled Hessian shifted by 1e-4 of
+    // the mean contact stiffness (the translations and rattlers' zero modes), Eigen's simplicial
+    // Cholesky with AMD ordering
+    {
+      Eigen::SparseMatrix<double> h = gm::hessian_matrix(sys, s.p);
+      double mean_stiffness = 0;
+      for (const auto& c : lc.curvature()) mean_stiffness += c.stiffness;
+      mean_stiffness /= double(std::max<std::size_t>(1, lc.curvature().size()));
+      for (Eigen::Index k = 0; k < h.rows(); ++k) h.coeffRef(k, k) += 1e-4 * mean_stiffness;
+      const int trials = 5;
+      double analyse = 1e30, factorise = 1e30, solve = 1e30;
+      Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> llt;
+      Eigen::VectorXd b = Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()), x;
+      for (int k = 0; k < trials; ++k) {
+        t0 = clock_type::now();
+        llt.analyzePattern(h);
+        analyse = std::min(analyse, seconds_since(t0));
+        t0 = clock_type::now();
+        llt.factorize(h);
+        factorise = std::min(factorise, seconds_since(t0));
+        t0 = clock_type::now();
+        x = llt.solve(b);
+        solve = std::min(solve, seconds_since(t0));
+      }
+      const Eigen::SparseMatrix<double> factor = llt.matrixL();
+      std::printf(
+          "sparse Cholesky of H + 1e-4 mean(k) I (Eigen SimplicialLLT, AMD; min of %d): %s, "
+          "analysis %.1f ms, factorisation %.1f ms, solve %.2f ms (= %.0f HVPs), nnz(L) %ld for "
+          "%ld unknowns\n",
+          trials, llt.info() == Eigen::Success ? "ok" : "failed", 1e3 * analyse, 1e3 * factorise,
+          1e3 * solve, solve / hvp, long(factor.nonZeros()), long(h.rows()));
+    }
     if (!lammps_dir.empty())
       io::write_lammps_data(lammps_dir + "/packing.data", s.p, sys.boundary());
   }

@@ -308,7 +308,11 @@ packing<S, D> random_packing(const packing_options& o, const Law& law) {
     sys.advance_to(sys.boundary().time() + dt, p);
     convergence criterion = convergence::relative(o.relaxation_tolerance);
     criterion.max_iterations = o.max_relaxation_steps;
-    const auto m = minimize::minimize(sys, p, minimize::fire{}, criterion);
+    // on the particles' masses: the packing FIRE stops in depends on its masses, and this one
+    // is the packing of every run prepared this way so far (minimize/fire.hpp)
+    minimize::fire relax;
+    relax.parameters.masses = minimize::fire_masses::physical;
+    const auto m = minimize::minimize(sys, p, relax, criterion);
     if (!std::isfinite(m.max_force))
       throw run_error("preparation failed while relaxing: " + m.message);
     out.relaxation_steps = m.iterations;
