@@ -117,42 +117,6 @@ TEST_CASE_TEMPLATE("Hessian-vector product and assembled Hessian = −∂F/∂x,
   check_hessian<T::value>(contact::hertz<double>(1e7, 0.1), 31 + T::value);
 }
 
-TEST_CASE("the landscape's evaluation on threads: the same bits for 1 and 2 threads") {
-  // 2 400 disks: five particle blocks, two partitions, two threads engaged; the evaluation
-  // without curvature (partitioned, threaded) against itself on one thread, and against the
-  // scalar evaluation with curvature
-  auto s = testing::random_disks<2>(2400, 0.9, 71);
-  auto evaluate = [&](int threads, int partitions, bool curvature) {
-    granum::system_options o;
-    o.threads = threads;
-    o.force_partitions = partitions;
-    granum::particle_system sys(contact::linear_spring_dashpot<double>(testing::stiffness, 0.0),
-                                boundary::periodic_box<2>(s.lengths), neighbor::verlet_list<2>{},
-                                damping::no_background_friction{}, o);
-    auto p = s.p;
-    sys.prepare(p);
-    gm::landscape l(sys, p, curvature);
-    REQUIRE(sys.threads_for(p.size()) == threads);
-    l.evaluate();
-    return l.state();
-  };
-  const auto one = evaluate(1, 2, false), two = evaluate(2, 2, false);
-  const auto single = evaluate(1, 1, false), scalar = evaluate(1, 2, true);
-  REQUIRE(one.contacts > 2400);
-  CHECK((one.force - two.force).cwiseAbs().maxCoeff() == 0.0);
-  CHECK(one.energy == two.energy);
-  CHECK(one.virial == two.virial);
-  CHECK(one.mean_contact_force == two.mean_contact_force);
-  CHECK(one.max_relative_overlap == two.max_relative_overlap);
-  CHECK(one.contacts == two.contacts);
-  for (const auto* other : {&single, &scalar}) {  // other partitions, other loop: rounding only
-    CHECK(other->contacts == one.contacts);
-    CHECK((other->force - one.force).cwiseAbs().maxCoeff() <= 1e-12 * one.max_force);
-    CHECK(other->energy == doctest::Approx(one.energy).epsilon(1e-13));
-    CHECK(other->virial == doctest::Approx(one.virial).epsilon(1e-13));
-  }
-}
-
 TEST_CASE_TEMPLATE("two disks: eigenvalues κ along the normal and −f/d across", T,
                    std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
   check_two_disks<T::value>(contact::linear_spring_dashpot<double>(testing::stiffness, 0.3));

@@ -34,7 +34,6 @@
 #include "granum/contact/normal_contact.hpp"
 #include "granum/core/contact_geometry.hpp"
 #include "granum/core/vector.hpp"
-#include "granum/detail/parallel.hpp"
 #include "granum/detail/vectorise.hpp"
 #include "granum/neighbor/image_shift.hpp"
 
@@ -217,97 +216,12 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   /// (every pair under its nearest image, a pair apart given the law at zero overlap times 0)
   /// writes each pair's f n and φ, then a scalar loop adds them to the particles in pair order and
   /// sums the energies with Neumaier's compensation, as evaluate()'s loop does.
-  /// Threads (the system's threads_for(N)): the pairs are cut, as the system's kernel cuts them,
-  /// into system_options::force_partitions runs of whole particle blocks; each run sums into its
-  /// own force array and statistics, and the runs are added in run order, so the result depends
-  /// on the number of partitions and never on the number of threads.
   void evaluate_vectorised() {
     constexpr int D = dimension;
-    auto& st = state_[active_];
-    const std::size_t n = size();
-    st.force.setZero(D, Eigen::Index(n));
-    const auto& table = sys_.pairs();
-    constexpr std::size_t block = System::particle_block;
-    const std::size_t blocks = granum::detail::block_count(n, block);
-    // a table built for other particles (never after move()) is one run
-    const bool rows_valid = table.particles() == n && n > 0;
-    const std::size_t partitions =
-        rows_valid ? std::max<std::size_t>(
-                         1, std::min<std::size_t>(std::size_t(sys_.options().force_partitions), blocks))
-                   : 1;
-    partition_force_.resize(partitions - 1);
-    partition_stats_.assign(partitions, partition_statistics{});
-    chunk_force_.resize(partitions * chunk_pairs * D);
-    chunk_energy_.resize(partitions * chunk_pairs);
-    const std::uint32_t* rows = table.row_offsets().data();
-    auto pair_begin = [&](std::size_t c) -> std::size_t {
-      if (!rows_valid) return c == 0 ? 0 : table.size();
-      return rows[std::min(n, (c * blocks / partitions) * block)];
-    };
-    // run c's pairs (i, j) have first_particle(c) <= i < j: its array starts there
-    auto first_particle = [&](std::size_t c) {
-      return std::min(n, (c * blocks / partitions) * block);
-    };
-    auto partition = [&](std::size_t c) {
-      double* out = st.force.data();
-      std::size_t base = 0;
-      if (c > 0) {  // sized and zeroed by the thread that sums into it
-        base = first_particle(c);
-        partition_force_[c - 1].assign((n - base) * D, 0.0);
-        out = partition_force_[c - 1].data();
-      }
-      sum_pairs(pair_begin(c), pair_begin(c + 1), out, base,
-                chunk_force_.data() + c * chunk_pairs * D, chunk_energy_.data() + c * chunk_pairs,
-                partition_stats_[c]);
-    };
-    auto add_partitions = [&](std::size_t b) {
-      double* __restrict out = st.force.data();
-      const std::size_t begin = b * block, end = std::min(n, (b + 1) * block);
-      for (std::size_t c = 1; c < partitions && first_particle(c) <= begin; ++c) {
-        const double* __restrict part = partition_force_[c - 1].data();
-        const std::size_t base = first_particle(c);
-        for (std::size_t k = begin * D; k < end * D; ++k) out[k] += part[k - base * D];
-      }
-    };
-    const int threads = partitions > 1 ? sys_.threads_for(n) : 1;
-    if (threads <= 1 || granum::detail::in_parallel()) {
-      for (std::size_t c = 0; c < partitions; ++c) partition(c);
-      if (partitions > 1)
-        for (std::size_t b = 0; b < blocks; ++b) add_partitions(b);
-    } else {
-      granum::detail::parallel_region(threads, [&] {
-        granum::detail::for_blocks(partitions, partition);
-        granum::detail::for_blocks(blocks, add_partitions);
-      });
-    }
-    double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
-    std::size_t contacts = 0;
-    for (const auto& ps : partition_stats_) {
-      add_compensated(energy, compensation, ps.energy);
-      compensation += ps.compensation;
-      force_sum += ps.force_sum;
-      virial += ps.virial;
-      contacts += ps.contacts;
-      relative_overlap = std::max(relative_overlap, ps.relative_overlap);
-    }
-    finish_evaluation(st, energy + compensation, contacts, force_sum, virial, relative_overlap);
-  }
-
-  /// The statistics of one run of pairs of evaluate_vectorised.
-  struct partition_statistics {
-    double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
-    std::size_t contacts = 0;
-  };
-  static constexpr std::size_t chunk_pairs = 1024;  // a chunk's pair fields stay in the L1 cache
-
-  /// The pairs [first_pair, last_pair) of the table: forces added to out (D per particle from
-  /// particle `base` on, which no pair's first particle precedes), the sums into stats;
-  /// pair_force and pair_energy hold one chunk's pair fields.
-  void sum_pairs(std::size_t first_pair, std::size_t last_pair, double* __restrict out,
-                 std::size_t base, double* __restrict pair_force, double* __restrict pair_energy,
-                 partition_statistics& stats) const {
-    constexpr int D = dimension;
     using S = scalar_type;
+    auto& st = state_[active_];
+    st.force.setZero(D, Eigen::Index(size()));
+    double* __restrict out = st.force.data();
     const auto& table = sys_.pairs();
     const double* __restrict x = p_.positions().data()->data();
     const S* __restrict radius = p_.radii().data();
@@ -319,10 +233,15 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
       inverse_l[a] = 1.0 / l[a];
     }
     const law_type law = sys_.law();
+    constexpr std::size_t chunk = 1024;  // the chunk's fields stay in the L1 cache
+    chunk_force_.resize(chunk * D);
+    chunk_energy_.resize(chunk);
+    double* __restrict pair_force = chunk_force_.data();
+    double* __restrict pair_energy = chunk_energy_.data();
     double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
     std::size_t contacts = 0;
-    for (std::size_t begin = first_pair; begin < last_pair; begin += chunk_pairs) {
-      const std::size_t end = std::min(last_pair, begin + chunk_pairs);
+    for (std::size_t begin = 0; begin < table.size(); begin += chunk) {
+      const std::size_t end = std::min(table.size(), begin + chunk);
       double chunk_force_sum = 0, chunk_virial = 0, chunk_relative = 0;
       int touching = 0;
 #if GRANUM_PAIR_SIMD
@@ -347,7 +266,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
         chunk_relative = std::max(chunk_relative, on * (g.overlap / g.contact_distance));
       }
       for (std::size_t k = begin; k < end; ++k) {
-        const std::size_t i = first[k] - base, j = second[k] - base;
+        const std::size_t i = first[k], j = second[k];
         for (int a = 0; a < D; ++a) {
           out[i * D + a] += pair_force[(k - begin) * D + a];
           out[j * D + a] -= pair_force[(k - begin) * D + a];
@@ -359,7 +278,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
       contacts += std::size_t(touching);
       relative_overlap = std::max(relative_overlap, chunk_relative);
     }
-    stats = {energy, compensation, force_sum, virial, relative_overlap, contacts};
+    finish_evaluation(st, energy + compensation, contacts, force_sum, virial, relative_overlap);
   }
 #endif
 
@@ -481,10 +400,6 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   bool reordering_;
   std::size_t products_ = 0;
   std::vector<double> chunk_force_, chunk_energy_;  // evaluate_vectorised's pair fields
-#if GRANUM_VECTOR_PAIRS
-  std::vector<std::vector<double>> partition_force_;  // runs 1.. of evaluate_vectorised
-  std::vector<partition_statistics> partition_stats_;
-#endif
 };
 
 }  // namespace granum::minimize
