@@ -95,6 +95,14 @@ constexpr std::array<std::string_view, 7> flags_keeping_older_runs = {
     "--seed-study", "--friction", "--tangential-stiffness-ratio", "--tangential-damping-ratio",
     "--third-axis", "--compression-inertial-number", "--fire-masses"};
 
+/// The static solver of --solver, with --preconditioner and --fire-masses applied.
+minimize::any_minimizer static_solver(const config& c) {
+  auto solver = minimize::make_minimizer(c.solver, minimize::preconditioner_named(c.preconditioner));
+  if (c.fire_masses != "solver")
+    minimize::set_fire_masses(solver, minimize::fire_masses_named(c.fire_masses));
+  return solver;
+}
+
 /// The flags whose values the preset sets; one given beside it is recorded as an override.
 constexpr std::array<const char*, 7> seed_study_flags = {
     "--particles", "--cycles",  "--amplitude",       "--inertial-number",
@@ -550,11 +558,7 @@ int run(const config& c) {
       return quasi_static<minimize::fire2>{steps_per_cycle, relax,
                                            convergence::relative(c.tolerance)};
     } else {
-      auto solver =
-          minimize::make_minimizer(c.solver, minimize::preconditioner_named(c.preconditioner));
-      if (c.fire_masses != "solver")
-        minimize::set_fire_masses(solver, minimize::fire_masses_named(c.fire_masses));
-      return quasi_static<minimize::any_minimizer>{steps_per_cycle, solver,
+      return quasi_static<minimize::any_minimizer>{steps_per_cycle, static_solver(c),
                                                    convergence::relative(c.tolerance), false,
                                                    c.warm_start == "on"};
     }
@@ -667,12 +671,11 @@ int run(const config& c) {
                  {"relaxation_threshold", o.relaxation_threshold},
                  {"compression_inertial_number", o.compression_inertial_number},
                  {"input", c.input}});
-  if (c.statics())
-    params["fire_masses"] = c.solver == "fire" || c.solver == "fire-newton" || c.solver == "fire2"
-                                ? (c.fire_masses != "solver" ? c.fire_masses
-                                   : c.solver == "fire2"     ? "physical"
-                                                             : "uniform")
-                                : "none";
+  if (c.statics()) {  // what the solver ran on (a frictional run's fire2 as its named one)
+    auto solver = static_solver(c);
+    const minimize::fire_parameters* fp = minimize::fire_parameters_of(solver);
+    params["fire_masses"] = fp ? minimize::to_string(fp->masses) : "none";
+  }
   if (c.seed_study)
     summary["preset"] = {{"name", "seed-study"},
                          {"values", seed_study_preset{}.description()},

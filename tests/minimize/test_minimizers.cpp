@@ -218,6 +218,7 @@ TEST_CASE("FIRE's masses are a metric: uniform and physical masses reach one min
   REQUIRE(gm::minimize(sys, s.p, gm::fire2{}, gm::convergence::relative(1e-12)).converged());
   const double reference = sys.potential_energy(s.p);
   testing::jitter<2>(s.p, s.lengths, 1e-3 * testing::min_radius, 7);
+  std::size_t iterations[2][2] = {};  // [masses][variant]: the masses change the path
   for (auto masses : {gm::fire_masses::uniform, gm::fire_masses::physical}) {
     for (int variant = 0; variant < 2; ++variant) {
       auto p = s.p;
@@ -231,8 +232,14 @@ TEST_CASE("FIRE's masses are a metric: uniform and physical masses reach one min
       MESSAGE(std::string(r.solver), " on ", std::string(gm::to_string(masses)), " masses: ",
               r.iterations, " iterations");
       CHECK(r.energy == doctest::Approx(reference).epsilon(1e-10));
+      iterations[masses == gm::fire_masses::physical][variant] = r.iterations;
     }
   }
+  CHECK(iterations[0][0] != iterations[1][0]);
+  CHECK(iterations[0][1] != iterations[1][1]);
+  CHECK(gm::fire_parameters_of(hybrid) == &std::get<gm::fire_newton>(hybrid).through.parameters);
+  auto newton = gm::make_minimizer("trust-region");
+  CHECK(gm::fire_parameters_of(newton) == nullptr);
 }
 
 TEST_CASE("Steihaug CG: interior Newton step, boundary, negative curvature") {

@@ -71,18 +71,25 @@ inline any_minimizer make_minimizer(std::string_view name,
                                              minimizer_names()));
 }
 
-/// Sets the masses of a FIRE minimiser's dynamics (fire, fire2, and fire-newton's FIRE phase);
-/// the other minimisers have none and are left as they are.
-inline void set_fire_masses(any_minimizer& m, fire_masses masses) {
-  std::visit(
-      [&](auto& solver) {
+/// The parameters of a minimiser's FIRE dynamics (fire, fire2, fire-newton's FIRE phase), or
+/// nullptr for a minimiser without FIRE steps.
+inline fire_parameters* fire_parameters_of(any_minimizer& m) {
+  return std::visit(
+      [](auto& solver) -> fire_parameters* {
         using M = std::decay_t<decltype(solver)>;
         if constexpr (std::is_same_v<M, fire_newton>)
-          solver.through.parameters.masses = masses;
+          return &solver.through.parameters;
         else if constexpr (std::is_same_v<M, fire> || std::is_same_v<M, fire2>)
-          solver.parameters.masses = masses;
+          return &solver.parameters;
+        else
+          return nullptr;
       },
       m);
+}
+
+/// Sets the masses of a minimiser's FIRE dynamics; a minimiser without FIRE steps is left as it is.
+inline void set_fire_masses(any_minimizer& m, fire_masses masses) {
+  if (fire_parameters* p = fire_parameters_of(m)) p->masses = masses;
 }
 
 inline const char* name(const any_minimizer& m) {
