@@ -746,10 +746,10 @@ class particle_system {
     pair_forces<Track, DashpotFull>(p, b, begin, end, scratch);
     const S* __restrict row_force = scratch.force.data();
     for (std::size_t k = begin; k < end; ++k) {
-      for (int a = 0; a < D; ++a) {
-        force[std::size_t(first[k]) * D + a] += row_force[(k - begin) * D + a];
-        force[std::size_t(second[k]) * D + a] -= row_force[(k - begin) * D + a];
-      }
+      // i's components, then j's: each particle's D-vector as one load and store
+      const std::size_t i = first[k], j = second[k];
+      for (int a = 0; a < D; ++a) force[i * D + a] += row_force[(k - begin) * D + a];
+      for (int a = 0; a < D; ++a) force[j * D + a] -= row_force[(k - begin) * D + a];
     }
 #else
     const double* x = p.positions().data()->data();

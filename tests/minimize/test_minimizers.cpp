@@ -242,6 +242,51 @@ TEST_CASE("FIRE's masses are a metric: uniform and physical masses reach one min
   CHECK(gm::fire_parameters_of(newton) == nullptr);
 }
 
+TEST_CASE("an energy left pending is summed on demand, to the bit; FIRE leaves it pending") {
+  auto s = testing::random_disks<2>(300, 0.88, 29);
+  auto sys = make_system<2>(s.lengths);
+  gm::landscape<decltype(sys)> l(sys, s.p, false);
+  CHECK(l.tracks_energy());
+  l.evaluate();
+  REQUIRE(l.energy_known());
+  const double tracked = l.energy();
+  const gm::field<2> tracked_force = l.force();
+  const double tracked_max = l.max_force();
+  REQUIRE(tracked > 0);
+  l.track_energy(false);
+  l.evaluate();
+  CHECK_FALSE(l.energy_known());
+  CHECK(l.force() == tracked_force);  // the forces do not depend on the switch
+  CHECK(l.max_force() == tracked_max);
+  CHECK(l.energy() == tracked);  // summed now, in the evaluation's order
+  CHECK(l.energy_known());
+  CHECK(l.energy() == doctest::Approx(sys.potential_energy(s.p)).epsilon(1e-12));
+
+  // FIRE runs with the energy pending and sums it once, for its result; the landscape's own
+  // setting is restored when it returns
+  testing::jitter<2>(s.p, s.lengths, 1e-3 * testing::min_radius, 11);
+  l.track_energy(true);
+  const auto r = gm::fire{}.run(l, gm::convergence::relative(1e-10));
+  REQUIRE(r.converged());
+  CHECK(l.tracks_energy());
+  CHECK(std::isfinite(r.energy));
+  CHECK(r.energy == l.energy());
+  gm::landscape<decltype(sys)> fresh(sys, s.p, false);
+  fresh.evaluate();
+  CHECK(r.energy == fresh.energy());
+  // the energy criterion keeps it summed at every evaluation
+  testing::jitter<2>(s.p, s.lengths, 1e-3 * testing::min_radius, 12);
+  gm::landscape<decltype(sys)> by_energy(sys, s.p, false);
+  by_energy.track_energy(false);
+  int pending = 0;
+  by_energy.set_monitor([&](std::size_t, const gm::landscape_state<2>& st) {
+    pending += st.energy_pending;
+  });
+  CHECK(gm::fire{}.run(by_energy, gm::convergence::energy_change(1e-14)).converged());
+  CHECK(pending == 0);
+  CHECK_FALSE(by_energy.tracks_energy());
+}
+
 TEST_CASE("Steihaug CG: interior Newton step, boundary, negative curvature") {
   using F = gm::field<2>;
   auto with = [](const Eigen::Matrix2d& h) { return [h](const F& v, F& out) { out = h * v; }; };

@@ -64,7 +64,12 @@ bool converged(const Landscape& l, const convergence& c, double previous_energy,
                minimize_result& r) {
   r.max_force = l.max_force();
   r.mean_contact_force = l.mean_contact_force();
-  r.energy = l.energy();
+  // an energy left pending (a minimiser of forces only) is summed once, when the run closes
+  if constexpr (requires { l.energy_known(); }) {
+    r.energy = l.energy_known() ? l.energy() : std::numeric_limits<double>::quiet_NaN();
+  } else {
+    r.energy = l.energy();
+  }
   r.contacts = l.state().contacts;
   r.residual = c.residual(r.max_force, r.mean_contact_force, r.energy, previous_energy);
   r.message.clear();
@@ -86,6 +91,9 @@ template <class Landscape>
 void close(minimize_result& r, const Landscape& l, run_status status, std::string message = {}) {
   r.status = status;
   r.message = std::move(message);
+  if constexpr (requires { l.energy_known(); }) {
+    if (std::isnan(r.energy)) r.energy = l.energy();
+  }
   r.force_evaluations = l.force_evaluations();
   r.hessian_vector_products = l.hessian_vector_products();
 }
@@ -99,6 +107,30 @@ bool converged_and_closed(const Landscape& l, const convergence& c, double previ
   close(r, l, run_status::converged, std::move(message));
   return true;
 }
+
+/// While it lives, a landscape that has the switch (landscape::track_energy) sums the energy at
+/// every evaluation or not, as asked: off for minimisers that read forces only (the energy is
+/// then summed when asked for), on for those whose steps compare energies. Restores the
+/// landscape's setting when it goes; landscapes without the switch are left alone.
+template <class Landscape>
+class energy_tracking {
+ public:
+  energy_tracking(Landscape& l, bool on) : l_(l) {
+    if constexpr (requires { l.track_energy(on); }) {
+      was_ = l.tracks_energy();
+      l.track_energy(on);
+    }
+  }
+  ~energy_tracking() {
+    if constexpr (requires { l_.track_energy(was_); }) l_.track_energy(was_);
+  }
+  energy_tracking(const energy_tracking&) = delete;
+  energy_tracking& operator=(const energy_tracking&) = delete;
+
+ private:
+  Landscape& l_;
+  bool was_ = true;
+};
 
 /// The result of a run of solver, after validating the criteria.
 inline minimize_result start_result(const char* solver, const convergence& c) {

@@ -120,6 +120,8 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
   par.validate();
   minimize_result r = start_result(name, c);
   require_energy_for(l, c, name);
+  // FIRE reads forces only: the energy is summed for the energy criterion and for the result
+  const energy_tracking<Landscape> tracking(l, c.test == criterion::energy);
   const Eigen::Index n = Eigen::Index(l.size());
   if (converged_at_start(l, c, r)) return r;
   double previous_energy = std::numeric_limits<double>::quiet_NaN();
@@ -199,7 +201,7 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
       return r;
     }
     if (converged_after(l, it, c, previous_energy, r)) return r;
-    previous_energy = l.energy();
+    if (c.test == criterion::energy) previous_energy = l.energy();
     if (r.residual < 0.99 * best) {
       best = r.residual;
       best_at = it;

@@ -38,6 +38,7 @@ struct gradient_descent {
     const Eigen::Index n = Eigen::Index(l.size());
     const double max_move = parameters.max_move_fraction * l.min_radius();
     field<D> step(D, n), hr(D, n);
+    const energy_tracking tracking(l, true);  // its steps compare energies
     if (converged_at_start(l, c, r)) return r;
     double previous_energy = std::numeric_limits<double>::quiet_NaN();
     for (std::size_t it = 1; it <= c.max_iterations; ++it) {

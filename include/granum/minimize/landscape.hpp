@@ -66,6 +66,8 @@ struct landscape_state {
   double max_relative_overlap = 0;  ///< max_c δ_c/(r_i + r_j)
   std::size_t contacts = 0;
   std::vector<contact_curvature<D>> curvature;  ///< kept when the landscape keeps curvature
+  /// Evaluated without the energy (a landscape not tracking it): energy() sums it when asked.
+  bool energy_pending = false;
 };
 
 namespace detail {
@@ -170,10 +172,34 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   using base::state;
   std::size_t hessian_vector_products() const noexcept { return products_; }
 
+  /// Whether evaluate() sums the energy (on by default). Off, an evaluation leaves its energy
+  /// pending and energy() sums it when it is asked for, one more pass over the pairs at the
+  /// particles' positions then (those of the evaluation unless the landscape moved since), with
+  /// the same value to the bit as an evaluation's: a minimiser that reads only forces (FIRE) then
+  /// does not pay for the energy at every iteration. Evaluations that keep curvature always sum
+  /// it. The minimisers set it for their run (detail::energy_tracking).
+  void track_energy(bool on) noexcept { track_energy_ = on; }
+  bool tracks_energy() const noexcept { return track_energy_; }
+  /// Whether the current state's energy is summed already (energy() costs nothing).
+  bool energy_known() const noexcept { return !state().energy_pending; }
+  /// E at the current state (summed now if its evaluation left it pending).
+  double energy() const {
+    if (state().energy_pending) {
+      // the cache of a logically const value: the state is this landscape's own
+      auto& st = const_cast<landscape&>(*this).active_state();
+      st.energy = pending_energy();
+      st.energy_pending = false;
+    }
+    return state().energy;
+  }
+
   /// Forces, energy and contact statistics at the current positions.
   void evaluate() {
 #if GRANUM_VECTOR_PAIRS
-    if (!keep_curvature_) return evaluate_vectorised();
+    if (!keep_curvature_) {
+      if (has_energy && !track_energy_) return evaluate_vectorised<false>();
+      return evaluate_vectorised<true>();
+    }
 #endif
     auto& st = state_[active_];
     field_type& out = st.force;
@@ -212,36 +238,61 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   }
 
 #if GRANUM_VECTOR_PAIRS
+  /// Pairs per chunk of the vectorised loops: the chunk's fields stay in the L1 cache.
+  static constexpr std::size_t chunk = 1024;
+  /// What the vectorised pair loops read: positions, radii, the table's pairs and the box.
+  struct pair_inputs {
+    const double* x;
+    const scalar_type* radius;
+    const std::uint32_t* first;
+    const std::uint32_t* second;
+    std::size_t pairs;
+    double l[dimension], inverse_l[dimension];
+  };
+  pair_inputs inputs() const {
+    const auto& table = sys_.pairs();
+    pair_inputs in{p_.positions().data()->data(), p_.radii().data(), table.first(),
+                   table.second(), table.size(), {}, {}};
+    for (int a = 0; a < dimension; ++a) {
+      in.l[a] = sys_.boundary().lengths()[a];
+      in.inverse_l[a] = 1.0 / in.l[a];
+    }
+    return in;
+  }
+  /// The contact of a pair at rest, at zero overlap when it is apart (the branch-free loops
+  /// multiply what the law gives for it by 0).
+  GRANUM_ALWAYS_INLINE static contact::normal_contact<scalar_type> at_rest(
+      const contact_geometry<double, dimension>& g, scalar_type radius_i,
+      scalar_type radius_j) noexcept {
+    return {scalar_type(g.touching ? g.overlap : 0.0), scalar_type(0), radius_i, radius_j};
+  }
+
   /// evaluate() without curvature, in chunks of pairs: a branch-free loop the compiler vectorises
   /// (every pair under its nearest image, a pair apart given the law at zero overlap times 0)
   /// writes each pair's f n and φ, then a scalar loop adds them to the particles in pair order and
-  /// sums the energies with Neumaier's compensation, as evaluate()'s loop does.
+  /// sums the energies with Neumaier's compensation, as evaluate()'s loop does. Without Energy the
+  /// energies are left pending (pending_energy() sums them the same way).
+  template <bool Energy>
   void evaluate_vectorised() {
     constexpr int D = dimension;
     using S = scalar_type;
     auto& st = state_[active_];
     st.force.setZero(D, Eigen::Index(size()));
     double* __restrict out = st.force.data();
-    const auto& table = sys_.pairs();
-    const double* __restrict x = p_.positions().data()->data();
-    const S* __restrict radius = p_.radii().data();
-    const std::uint32_t* __restrict first = table.first();
-    const std::uint32_t* __restrict second = table.second();
-    double l[D], inverse_l[D];
-    for (int a = 0; a < D; ++a) {
-      l[a] = sys_.boundary().lengths()[a];
-      inverse_l[a] = 1.0 / l[a];
-    }
+    const pair_inputs in = inputs();
+    const double* __restrict x = in.x;
+    const S* __restrict radius = in.radius;
+    const std::uint32_t* __restrict first = in.first;
+    const std::uint32_t* __restrict second = in.second;
     const law_type law = sys_.law();
-    constexpr std::size_t chunk = 1024;  // the chunk's fields stay in the L1 cache
     chunk_force_.resize(chunk * D);
     chunk_energy_.resize(chunk);
     double* __restrict pair_force = chunk_force_.data();
     double* __restrict pair_energy = chunk_energy_.data();
     double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
     std::size_t contacts = 0;
-    for (std::size_t begin = 0; begin < table.size(); begin += chunk) {
-      const std::size_t end = std::min(table.size(), begin + chunk);
+    for (std::size_t begin = 0; begin < in.pairs; begin += chunk) {
+      const std::size_t end = std::min(in.pairs, begin + chunk);
       double chunk_force_sum = 0, chunk_virial = 0, chunk_relative = 0;
       int touching = 0;
 #if GRANUM_PAIR_SIMD
@@ -252,14 +303,13 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
 #endif
       for (std::size_t k = begin; k < end; ++k) {
         const std::size_t i = first[k], j = second[k];
-        const auto g = nearest_pair_geometry<double, D>(x, i, j, l, inverse_l, double(radius[i]),
-                                                        double(radius[j]));
+        const auto g = nearest_pair_geometry<double, D>(x, i, j, in.l, in.inverse_l,
+                                                        double(radius[i]), double(radius[j]));
         const double on = g.touching ? 1.0 : 0.0;
-        const contact::normal_contact<S> c{S(g.touching ? g.overlap : 0.0), S(0), radius[i],
-                                           radius[j]};
+        const auto c = at_rest(g, radius[i], radius[j]);
         const double f = on * double(law.elastic_force(c));
         for (int a = 0; a < D; ++a) pair_force[(k - begin) * D + a] = f * g.normal[a];
-        if constexpr (has_energy) pair_energy[k - begin] = on * double(law.energy(c));
+        if constexpr (has_energy && Energy) pair_energy[k - begin] = on * double(law.energy(c));
         chunk_force_sum += f;
         chunk_virial += f * g.distance;
         touching += g.touching;
@@ -267,11 +317,11 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
       }
       for (std::size_t k = begin; k < end; ++k) {
         const std::size_t i = first[k], j = second[k];
-        for (int a = 0; a < D; ++a) {
-          out[i * D + a] += pair_force[(k - begin) * D + a];
-          out[j * D + a] -= pair_force[(k - begin) * D + a];
-        }
-        if constexpr (has_energy) add_compensated(energy, compensation, pair_energy[k - begin]);
+        // i's components, then j's: each particle's D-vector as one load and store
+        for (int a = 0; a < D; ++a) out[i * D + a] += pair_force[(k - begin) * D + a];
+        for (int a = 0; a < D; ++a) out[j * D + a] -= pair_force[(k - begin) * D + a];
+        if constexpr (has_energy && Energy)
+          add_compensated(energy, compensation, pair_energy[k - begin]);
       }
       force_sum += chunk_force_sum;
       virial += chunk_virial;
@@ -279,8 +329,47 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
       relative_overlap = std::max(relative_overlap, chunk_relative);
     }
     finish_evaluation(st, energy + compensation, contacts, force_sum, virial, relative_overlap);
+    st.energy_pending = has_energy && !Energy;
   }
 #endif
+
+  /// The energy of the current positions as an evaluation sums it (the pairs' φ in pair order,
+  /// Neumaier's compensation), without the forces.
+  double pending_energy() const {
+    if constexpr (!has_energy) {
+      return std::numeric_limits<double>::quiet_NaN();
+    } else {
+      double energy = 0, compensation = 0;
+#if GRANUM_VECTOR_PAIRS
+      const pair_inputs in = inputs();
+      const law_type law = sys_.law();
+      double pair_energy[chunk];
+      for (std::size_t begin = 0; begin < in.pairs; begin += chunk) {
+        const std::size_t end = std::min(in.pairs, begin + chunk);
+#if GRANUM_PAIR_SIMD
+#pragma omp simd
+#else
+        GRANUM_IVDEP
+#endif
+        for (std::size_t k = begin; k < end; ++k) {
+          const std::size_t i = in.first[k], j = in.second[k];
+          const auto g = nearest_pair_geometry<double, dimension>(
+              in.x, i, j, in.l, in.inverse_l, double(in.radius[i]), double(in.radius[j]));
+          const double on = g.touching ? 1.0 : 0.0;
+          pair_energy[k - begin] = on * double(law.energy(at_rest(g, in.radius[i], in.radius[j])));
+        }
+        for (std::size_t k = begin; k < end; ++k)
+          add_compensated(energy, compensation, pair_energy[k - begin]);
+      }
+#else
+      for_each_touching([&](std::uint32_t, std::uint32_t, const contact_geometry<double, dimension>&,
+                            const contact::normal_contact<scalar_type>& c) {
+        add_compensated(energy, compensation, double(sys_.law().energy(c)));
+      });
+#endif
+      return energy + compensation;
+    }
+  }
 
   /// sum + e with Neumaier's compensation: the lost low-order part goes to `compensation`.
   GRANUM_ALWAYS_INLINE static void add_compensated(double& sum, double& compensation,
@@ -389,8 +478,20 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
     st.virial = virial;
     st.max_relative_overlap = relative_overlap;
     st.mean_contact_force = contacts ? force_sum / double(contacts) : 0.0;
-    st.max_force = size() ? std::sqrt(st.force.colwise().squaredNorm().maxCoeff()) : 0.0;
+    // the largest |F_k|² as a max-reduction the compiler vectorises (exact in any order)
+    const double* __restrict f = st.force.data();
+    double largest = 0;
+#if GRANUM_PAIR_SIMD
+#pragma omp simd reduction(max : largest)
+#endif
+    for (std::size_t k = 0; k < size(); ++k) {
+      double f2 = 0;
+      for (int a = 0; a < dimension; ++a) f2 += f[k * dimension + a] * f[k * dimension + a];
+      largest = std::max(largest, f2);
+    }
+    st.max_force = std::sqrt(largest);
     st.force_norm = st.force.norm();
+    st.energy_pending = false;
     ++evaluations_;
   }
 
@@ -398,6 +499,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   particles_type& p_;
   bool keep_curvature_;
   bool reordering_;
+  bool track_energy_ = true;
   std::size_t products_ = 0;
   std::vector<double> chunk_force_, chunk_energy_;  // evaluate_vectorised's pair fields
 };

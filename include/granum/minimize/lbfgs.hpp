@@ -57,6 +57,7 @@ struct lbfgs {
     const Eigen::Index n = Eigen::Index(l.size());
     const Eigen::Index size = D * n;
     const double unit = parameters.max_move_fraction * l.min_radius();
+    const energy_tracking tracking(l, true);  // its steps compare energies
     if (converged_at_start(l, c, r)) return r;
     const double previous_energy = std::numeric_limits<double>::quiet_NaN();
     struct done {};  // thrown from the objective when granum's criterion holds

@@ -42,6 +42,7 @@ struct nonlinear_cg {
     const Eigen::Index n = Eigen::Index(l.size());
     const double max_move = parameters.max_move_fraction * l.min_radius();
     field<D> d(D, n), hd(D, n), previous_force(D, n);
+    const energy_tracking tracking(l, true);  // its steps compare energies
     if (converged_at_start(l, c, r)) return r;
     double previous_energy = std::numeric_limits<double>::quiet_NaN();
     d = l.force();

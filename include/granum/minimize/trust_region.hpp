@@ -212,6 +212,7 @@ struct trust_region {
     field<D> g(D, n), s(D, n);
     steihaug_workspace<D> work;
     auto hvp = [&](const field<D>& v, field<D>& out) { l.hessian_vector(v, out); };
+    const energy_tracking tracking(l, true);  // its steps compare energies
     if (converged_at_start(l, c, r)) return r;
     bool blocks = false;
     if constexpr (BlockDiagonalLandscape<L>)

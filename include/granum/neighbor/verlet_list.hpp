@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "granum/core/error.hpp"
+#include "granum/detail/parallel.hpp"
 #include "granum/neighbor/cell_grid.hpp"
 #include "granum/neighbor/image_shift.hpp"
 #include "granum/neighbor/pair_table.hpp"
@@ -212,17 +213,20 @@ class verlet_list {
     vec<double, D> scale;
     for (int a = 0; a < D; ++a) scale[a] = Box::drive_type::remaps_positions ? l[a] : 1.0;
     const double allowed2 = allowed * allowed;
-    const auto& x = p.positions();
-    bool beyond = false;
+    const double* __restrict x = p.positions().data()->data();
+    const double* __restrict reference = reference_.data()->data();
+    int beyond = 0;
+    // an integer or-reduction, so that the compiler vectorises the check
+    GRANUM_PRAGMA(omp simd reduction(| : beyond))
     for (std::size_t i = begin; i < end; ++i) {
       double d2 = 0;
       for (int a = 0; a < D; ++a) {
-        const double dx = x[i][a] - reference_[i][a] * scale[a];
+        const double dx = x[i * D + a] - reference[i * D + a] * scale[a];
         d2 += dx * dx;
       }
-      beyond |= d2 > allowed2;
+      beyond |= int(d2 > allowed2);
     }
-    return beyond;
+    return beyond != 0;
   }
 
   /// Wraps positions into the box, optionally sorts particles along cells, and builds the list.
