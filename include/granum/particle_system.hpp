@@ -746,10 +746,13 @@ class particle_system {
     pair_forces<Track, DashpotFull>(p, b, begin, end, scratch);
     const S* __restrict row_force = scratch.force.data();
     for (std::size_t k = begin; k < end; ++k) {
-      // i's components, then j's: each particle's D-vector as one load and store
-      const std::size_t i = first[k], j = second[k];
-      for (int a = 0; a < D; ++a) force[i * D + a] += row_force[(k - begin) * D + a];
-      for (int a = 0; a < D; ++a) force[j * D + a] -= row_force[(k - begin) * D + a];
+      // i's components, then j's, through pointers to each particle's D-vector (adjacent
+      // components to the compiler, which then loads and stores each vector at once)
+      S* __restrict force_i = force + std::size_t(first[k]) * D;
+      S* __restrict force_j = force + std::size_t(second[k]) * D;
+      const S* fk = row_force + (k - begin) * D;
+      for (int a = 0; a < D; ++a) force_i[a] += fk[a];
+      for (int a = 0; a < D; ++a) force_j[a] -= fk[a];
     }
 #else
     const double* x = p.positions().data()->data();

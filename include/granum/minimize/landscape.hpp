@@ -316,10 +316,13 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
         chunk_relative = std::max(chunk_relative, on * (g.overlap / g.contact_distance));
       }
       for (std::size_t k = begin; k < end; ++k) {
-        const std::size_t i = first[k], j = second[k];
-        // i's components, then j's: each particle's D-vector as one load and store
-        for (int a = 0; a < D; ++a) out[i * D + a] += pair_force[(k - begin) * D + a];
-        for (int a = 0; a < D; ++a) out[j * D + a] -= pair_force[(k - begin) * D + a];
+        // i's components, then j's, through pointers to each particle's D-vector (adjacent
+        // components to the compiler, which then loads and stores each vector at once)
+        double* __restrict out_i = out + std::size_t(first[k]) * D;
+        double* __restrict out_j = out + std::size_t(second[k]) * D;
+        const double* fk = pair_force + (k - begin) * D;
+        for (int a = 0; a < D; ++a) out_i[a] += fk[a];
+        for (int a = 0; a < D; ++a) out_j[a] -= fk[a];
         if constexpr (has_energy && Energy)
           add_compensated(energy, compensation, pair_energy[k - begin]);
       }
@@ -414,8 +417,10 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
 
   /// x += alpha s, then updates the neighbour search.
   void move(const field_type& s, double alpha) {
-    auto& x = p_.positions();
-    for (std::size_t k = 0; k < size(); ++k) x[k] += alpha * s.col(Eigen::Index(k));
+    double* __restrict x = p_.positions().data()->data();
+    const double* __restrict step = s.data();
+    const std::size_t components = size() * std::size_t(dimension);
+    for (std::size_t m = 0; m < components; ++m) x[m] += alpha * step[m];
     sys_.update_neighbors(p_);
   }
 
