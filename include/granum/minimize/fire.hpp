@@ -127,6 +127,10 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
   double previous_energy = std::numeric_limits<double>::quiet_NaN();
   Eigen::VectorXd inverse_mass = l.inverse_masses();
   if (par.masses == fire_masses::uniform) inverse_mass.setOnes();
+  // 1/m_k in every component of particle k: the kicks are then coefficient-wise products, which
+  // the compiler vectorises across particles (the same arithmetic as scaling each column)
+  field<D> inverse_mass_field(D, n);
+  for (Eigen::Index k = 0; k < n; ++k) inverse_mass_field.col(k).setConstant(inverse_mass[k]);
   double dt0 = par.time_step;
   if (!(dt0 > 0)) {
     const double kmax = l.max_contact_stiffness();
@@ -176,7 +180,7 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
     }
     if (euler) {
       // FIRE 2.0: semi-implicit Euler, mixing after the kick
-      kick = f * inverse_mass.asDiagonal();
+      kick = f.cwiseProduct(inverse_mass_field);
       double vmax = v.cwiseAbs().maxCoeff();
       if (vmax == 0) vmax = dt * kick.cwiseAbs().maxCoeff();
       const double dtv = dt * vmax > max_move ? max_move / vmax : dt;
@@ -187,12 +191,12 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
     } else {
       // FIRE 2006: mixing, then a velocity Verlet step
       if (mix) v = a1 * v + a2 * f;
-      v += (0.5 * dt) * (f * inverse_mass.asDiagonal());
+      v += (0.5 * dt) * f.cwiseProduct(inverse_mass_field);
       const double vmax = v.cwiseAbs().maxCoeff();
       const double dtv = dt * vmax > max_move ? max_move / vmax : dt;
       l.move(v, dtv);
       l.evaluate();
-      v += (0.5 * dt) * (l.force() * inverse_mass.asDiagonal());
+      v += (0.5 * dt) * l.force().cwiseProduct(inverse_mass_field);
     }
     r.iterations = it;
     if (!std::isfinite(l.max_force())) {
