@@ -207,6 +207,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
     double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
     std::size_t contacts = 0;
     const bool keep = keep_curvature_;
+    const bool sum_energy = track_energy_ || keep;
     if (keep) st.curvature.clear();
     for_each_touching([&](std::uint32_t i, std::uint32_t j,
                           const contact_geometry<double, dimension>& g,
@@ -223,7 +224,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
       ++contacts;
       if constexpr (has_energy) {
         // Neumaier's compensated sum: energy changes near convergence are ~1e-16 E
-        add_compensated(energy, compensation, double(law.energy(c)));
+        if (sum_energy) add_compensated(energy, compensation, double(law.energy(c)));
       }
       if constexpr (has_hessian) {
         if (keep) {
@@ -235,6 +236,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
       }
     });
     finish_evaluation(st, energy + compensation, contacts, force_sum, virial, relative_overlap);
+    st.energy_pending = has_energy && !sum_energy;
   }
 
 #if GRANUM_VECTOR_PAIRS
