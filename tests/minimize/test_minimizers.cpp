@@ -266,8 +266,15 @@ TEST_CASE("an energy left pending is summed on demand, to the bit; FIRE leaves i
   // setting is restored when it returns
   testing::jitter<2>(s.p, s.lengths, 1e-3 * testing::min_radius, 11);
   l.track_energy(true);
+  int iterations_seen = 0, pending_seen = 0;
+  l.set_monitor([&](std::size_t, const gm::landscape_state<2>& st) {
+    ++iterations_seen;
+    pending_seen += st.energy_pending;
+  });
   const auto r = gm::fire{}.run(l, gm::convergence::relative(1e-10));
   REQUIRE(r.converged());
+  REQUIRE(iterations_seen > 0);
+  CHECK(pending_seen == iterations_seen);  // no iteration summed the energy
   CHECK(l.tracks_energy());
   CHECK(std::isfinite(r.energy));
   CHECK(r.energy == l.energy());
@@ -278,11 +285,13 @@ TEST_CASE("an energy left pending is summed on demand, to the bit; FIRE leaves i
   testing::jitter<2>(s.p, s.lengths, 1e-3 * testing::min_radius, 12);
   gm::landscape<decltype(sys)> by_energy(sys, s.p, false);
   by_energy.track_energy(false);
-  int pending = 0;
+  int seen = 0, pending = 0;
   by_energy.set_monitor([&](std::size_t, const gm::landscape_state<2>& st) {
+    ++seen;
     pending += st.energy_pending;
   });
   CHECK(gm::fire{}.run(by_energy, gm::convergence::energy_change(1e-14)).converged());
+  REQUIRE(seen > 0);
   CHECK(pending == 0);
   CHECK_FALSE(by_energy.tracks_energy());
 }
