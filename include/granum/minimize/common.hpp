@@ -19,11 +19,6 @@ template <int D>
 double dot(const field<D>& a, const field<D>& b) {
   return (a.array() * b.array()).sum();
 }
-/// max_k |a_k| over particles.
-template <int D>
-double max_norm(const field<D>& a) {
-  return a.cols() ? std::sqrt(a.colwise().squaredNorm().maxCoeff()) : 0.0;
-}
 
 /// Energy changes below roundoff_factor ε_mach (|E| + Σ_c f_c d_c) are round-off: each overlap
 /// δ = r_i + r_j − d carries an error ε_mach d, so E carries ε_mach Σ f d (A3.3 of the reference).

@@ -101,7 +101,7 @@ class frictional_landscape
     st.max_relative_overlap = summary.max_relative_overlap;
     st.mean_contact_force =
         summary.contacts ? summary.normal_force_sum / double(summary.contacts) : 0.0;
-    st.max_force = size() ? std::sqrt(st.force.colwise().squaredNorm().maxCoeff()) : 0.0;
+    st.max_force = detail::max_norm(st.force);
     st.force_norm = st.force.norm();
     sliding_[active_] = summary.sliding;
     ++evaluations_;

@@ -71,6 +71,23 @@ struct landscape_state {
 };
 
 namespace detail {
+/// max_k |a_k| over particles, as a max-reduction the compiler vectorises (exact in any order).
+template <int D>
+double max_norm(const field<D>& a) {
+  const double* __restrict v = a.data();
+  const std::size_t n = std::size_t(a.cols());
+  double largest = 0;
+#if GRANUM_PAIR_SIMD
+#pragma omp simd reduction(max : largest)
+#endif
+  for (std::size_t k = 0; k < n; ++k) {
+    double squared = 0;
+    for (int c = 0; c < D; ++c) squared += v[k * D + c] * v[k * D + c];
+    largest = std::max(largest, squared);
+  }
+  return std::sqrt(largest);
+}
+
 /// What every particle landscape keeps and answers: the last evaluation and the one before the
 /// last trial, the particles' 1/m and smallest radius, a monitor and the evaluation counter;
 /// trial() and reject() through Derived's move() and evaluate().
@@ -485,18 +502,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
     st.virial = virial;
     st.max_relative_overlap = relative_overlap;
     st.mean_contact_force = contacts ? force_sum / double(contacts) : 0.0;
-    // the largest |F_k|² as a max-reduction the compiler vectorises (exact in any order)
-    const double* __restrict f = st.force.data();
-    double largest = 0;
-#if GRANUM_PAIR_SIMD
-#pragma omp simd reduction(max : largest)
-#endif
-    for (std::size_t k = 0; k < size(); ++k) {
-      double f2 = 0;
-      for (int a = 0; a < dimension; ++a) f2 += f[k * dimension + a] * f[k * dimension + a];
-      largest = std::max(largest, f2);
-    }
-    st.max_force = std::sqrt(largest);
+    st.max_force = detail::max_norm(st.force);
     st.force_norm = st.force.norm();
     st.energy_pending = false;
     ++evaluations_;
