@@ -184,7 +184,7 @@ config parse(int argc, char** argv) {
             {"verlet", "fire", "fire2", "cg", "trust-region", "fire-newton", "gradient-descent",
              "lbfgs"},
             "verlet (dynamics) or a static solver (athermal quasi-static steps)");
-  cl.choice("--preconditioner", c.preconditioner, {"none", "block_jacobi"},
+  cl.choice("--preconditioner", c.preconditioner, {"none", "block_jacobi", "cholesky"},
             "static solvers with Newton steps: preconditioner of the inner CG");
   cl.choice("--warm-start", c.warm_start, {"on", "off"},
             "static solvers: start each strain step from the previous step's non-affine response");

@@ -27,11 +27,10 @@ using shear_protocol = boundary::pure_shear<D, boundary::linear_ramp>;
 
 template <int D>
 auto make_shear_system(const vec<double, D>& lengths, double amplitude) {
-  return granum::particle_system(
-      contact::linear_spring_dashpot<double>(testing::stiffness, 0.0),
-      boundary::periodic_box<D, shear_protocol<D>>(
-          shear_protocol<D>(lengths, boundary::linear_ramp{amplitude, 1.0})),
-      neighbor::verlet_list<D>{});
+  return granum::particle_system(contact::linear_spring_dashpot<double>(testing::stiffness, 0.0),
+                                 boundary::periodic_box<D, shear_protocol<D>>(shear_protocol<D>(
+                                     lengths, boundary::linear_ramp{amplitude, 1.0})),
+                                 neighbor::verlet_list<D>{});
 }
 
 /// A packing relaxed to a relative residual of 1e-12 (random start at packing fraction phi).
@@ -149,6 +148,38 @@ void check_block_jacobi(std::size_t n, double phi, std::uint64_t seed) {
     m.apply(r, out);
     CHECK(gm::detail::dot<D>(r, out) > 0);
   }
+  // the Cholesky factor of the shifted Hessian, on the same packing (rattlers: singular H)
+  for (double shift : {1e-4, 1e-2}) {
+    gm::cholesky_preconditioner<D> m(shift);
+    m.rebuild(l);
+    CHECK(m.shift() == shift);
+    CHECK(m.scale() > 0);
+    const Eigen::Index rows = h.rows();
+    const gm::field<D> a = gm::field<D>::Random(D, Eigen::Index(p.size()));
+    const gm::field<D> b = gm::field<D>::Random(D, Eigen::Index(p.size()));
+    gm::field<D> ma, mb;
+    m.apply(a, ma);
+    m.apply(b, mb);
+    // symmetric and positive definite
+    const double ab = gm::detail::dot<D>(b, ma), ba = gm::detail::dot<D>(a, mb);
+    CHECK(std::abs(ab - ba) <= 1e-9 * std::abs(ab));
+    CHECK(gm::detail::dot<D>(a, ma) > 0);
+    // M⁻¹ inverts (H + σ λ̄ I)/λ̄: applied to that matrix times a, it gives a back
+    const Eigen::Map<const Eigen::VectorXd> av(a.data(), rows);
+    const Eigen::VectorXd shifted = (h * av + shift * m.scale() * av) / m.scale();
+    gm::field<D> back;
+    m.apply(gm::field<D>(Eigen::Map<const gm::field<D>>(shifted.data(), D, a.cols())), back);
+    CHECK((back - a).norm() <= 1e-6 * a.norm());
+    // the rattlers' zero blocks are held by the shift alone: M⁻¹ scales their r by 1/σ
+    for (std::size_t k = 0; k < z.size(); ++k) {
+      if (z[k] != 0) continue;
+      gm::field<D> e = gm::field<D>::Zero(D, Eigen::Index(p.size())), out;
+      e(0, Eigen::Index(k)) = 1;
+      m.apply(e, out);
+      CHECK(out(0, Eigen::Index(k)) == doctest::Approx(1 / shift).epsilon(1e-9));
+      break;
+    }
+  }
 }
 
 /// Contacts between the particles `kept` (ids) that overlap by more than 1e-9 of their contact
@@ -191,34 +222,37 @@ void check_same_minimum(std::size_t n, double phi, std::uint64_t seed) {
     return outcome{r, p};
   };
   const outcome plain = solve(gm::preconditioner_kind::none);
-  const outcome jacobi = solve(gm::preconditioner_kind::block_jacobi);
-  MESSAGE(D << "D step: plain " << plain.r.iterations << " iterations, "
-            << plain.r.hessian_vector_products << " HVPs; block-Jacobi " << jacobi.r.iterations
-            << " iterations, " << jacobi.r.hessian_vector_products << " HVPs");
-  auto after = make_shear_system<D>(s.lengths, 1e-6);
-  auto q = plain.p;
-  after.prepare(q);
-  after.advance_to(1.0, q);
-  auto other = make_shear_system<D>(s.lengths, 1e-6);
-  auto qj = jacobi.p;
-  other.prepare(qj);
-  other.advance_to(1.0, qj);
-  const auto ids = non_rattlers(after, q);
-  REQUIRE(firm_contacts(after, q, ids) == firm_contacts(other, qj, ids));
-  CHECK(jacobi.r.energy == doctest::Approx(plain.r.energy).epsilon(1e-12));
-  // displacement error ~ residual force / the smallest stiffness of the non-rattlers' network:
-  // bounded by the tolerance in units of the mean overlap f̄/k, times a floppiness margin 1e3
-  const double bound = 1e3 * tolerance * plain.r.mean_contact_force / testing::stiffness;
-  const double worst =
-      max_relative_displacement<D>(by_id(plain.p), by_id(jacobi.p), ids, after.boundary());
-  MESSAGE("max non-rattler position difference " << worst << " m (bound " << bound << " m)");
-  CHECK(worst <= bound);
+  for (auto kind : {gm::preconditioner_kind::block_jacobi, gm::preconditioner_kind::cholesky}) {
+    const outcome jacobi = solve(kind);
+    MESSAGE(D << "D step: plain " << plain.r.iterations << " iterations, "
+              << plain.r.hessian_vector_products << " HVPs; " << std::string(gm::to_string(kind))
+              << " " << jacobi.r.iterations << " iterations, " << jacobi.r.hessian_vector_products
+              << " HVPs");
+    auto after = make_shear_system<D>(s.lengths, 1e-6);
+    auto q = plain.p;
+    after.prepare(q);
+    after.advance_to(1.0, q);
+    auto other = make_shear_system<D>(s.lengths, 1e-6);
+    auto qj = jacobi.p;
+    other.prepare(qj);
+    other.advance_to(1.0, qj);
+    const auto ids = non_rattlers(after, q);
+    REQUIRE(firm_contacts(after, q, ids) == firm_contacts(other, qj, ids));
+    CHECK(jacobi.r.energy == doctest::Approx(plain.r.energy).epsilon(1e-12));
+    // displacement error ~ residual force / the smallest stiffness of the non-rattlers' network:
+    // bounded by the tolerance in units of the mean overlap f̄/k, times a floppiness margin 1e3
+    const double bound = 1e3 * tolerance * plain.r.mean_contact_force / testing::stiffness;
+    const double worst =
+        max_relative_displacement<D>(by_id(plain.p), by_id(jacobi.p), ids, after.boundary());
+    MESSAGE("max non-rattler position difference " << worst << " m (bound " << bound << " m)");
+    CHECK(worst <= bound);
+  }
 }
 
 /// A few elastic strain steps, warm-started and cold, with the given solver.
 template <int D>
-std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& solver, std::size_t n, double phi,
-                      std::uint64_t seed) {
+std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& solver, std::size_t n,
+                                                     double phi, std::uint64_t seed) {
   const auto s = relaxed<D>(n, phi, seed);
   struct run {
     std::vector<double> energy;
@@ -235,24 +269,24 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
     quasi_static<gm::any_minimizer> aqs{4, solver, gm::convergence::relative(1e-12)};
     aqs.warm_start = warm;
     run out;
-    const auto result = run_cycles(aqs, sys, p, 1, [&](const auto& sy, const auto& q,
-                                                       const step_info& info) {
-      REQUIRE(info.relaxation->converged());
-      out.energy.push_back(info.relaxation->energy);
-      auto copy = q;
-      auto fixed = testing::periodic_system<D>(sy.boundary().lengths());
-      out.non_rattlers.push_back(non_rattlers(fixed, copy));
-      out.contacts.push_back(firm_contacts(sy, q, out.non_rattlers.back()));
-      out.positions.push_back(by_id(q));
-      out.mean_force.push_back(info.relaxation->mean_contact_force);
-      if (info.step > 1) out.iterations += info.relaxation->iterations;
-    });
+    const auto result =
+        run_cycles(aqs, sys, p, 1, [&](const auto& sy, const auto& q, const step_info& info) {
+          REQUIRE(info.relaxation->converged());
+          out.energy.push_back(info.relaxation->energy);
+          auto copy = q;
+          auto fixed = testing::periodic_system<D>(sy.boundary().lengths());
+          out.non_rattlers.push_back(non_rattlers(fixed, copy));
+          out.contacts.push_back(firm_contacts(sy, q, out.non_rattlers.back()));
+          out.positions.push_back(by_id(q));
+          out.mean_force.push_back(info.relaxation->mean_contact_force);
+          if (info.step > 1) out.iterations += info.relaxation->iterations;
+        });
     REQUIRE(result.status == run_status::completed);
     return out;
   };
   const run cold = go(false), warm = go(true);
-  MESSAGE(D << "D " << std::string(gm::name(solver)) << ": iterations of steps 2-4 cold " << cold.iterations
-            << ", warm " << warm.iterations);
+  MESSAGE(D << "D " << std::string(gm::name(solver)) << ": iterations of steps 2-4 cold "
+            << cold.iterations << ", warm " << warm.iterations);
   REQUIRE(cold.energy.size() == 5);
   for (std::size_t k = 0; k < cold.energy.size(); ++k) {
     CAPTURE(k);
@@ -262,8 +296,8 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
     // the same non-rattler positions, as in the test above (a rattler that slid off its last
     // contact in step 1 is a zero mode: the warm start carries its slide on, at no energy)
     const double bound = 1e3 * 1e-12 * cold.mean_force[k] / testing::stiffness;
-    CHECK(max_relative_displacement<D>(warm.positions[k], cold.positions[k],
-                                       cold.non_rattlers[k], box.boundary()) <= bound);
+    CHECK(max_relative_displacement<D>(warm.positions[k], cold.positions[k], cold.non_rattlers[k],
+                                       box.boundary()) <= bound);
   }
   return std::pair{cold.iterations, warm.iterations};
 }
@@ -279,8 +313,8 @@ void check_hybrid(std::size_t n, double phi, std::uint64_t seed) {
   REQUIRE(tr.converged());
   auto p = s.p;
   testing::jitter<D>(p, s.lengths, 1e-3 * testing::min_radius, seed + 1);
-  const auto r = gm::minimize(sys, p, gm::make_minimizer("fire-newton"),
-                              gm::convergence::relative(1e-10));
+  const auto r =
+      gm::minimize(sys, p, gm::make_minimizer("fire-newton"), gm::convergence::relative(1e-10));
   MESSAGE(D << "D fire-newton: " << r.iterations << " iterations, " << r.hessian_vector_products
             << " HVPs");
   REQUIRE(r.converged());
@@ -334,7 +368,9 @@ TEST_CASE("preconditioned Steihaug-Toint CG: Newton step inside, the M-norm ball
   }
 }
 
-TEST_CASE("block-Jacobi preconditioner: symmetric positive definite with rattlers, 2D and 3D") {
+TEST_CASE(
+    "block-Jacobi and Cholesky preconditioners: symmetric positive definite with rattlers, 2D and "
+    "3D") {
   check_block_jacobi<2>(200, 0.85, 101);
   check_block_jacobi<3>(150, 0.655, 103);
 }

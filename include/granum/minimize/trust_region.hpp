@@ -12,7 +12,8 @@
 // and with exact zero modes the curvature test must be ≤ 0.) The forcing term is
 // ε = min(0.5, sqrt(|g|/(f̄ √N))) |g|, the Nocedal–Wright choice made scale-free with the mean
 // contact force f̄.
-// Preconditioned (parameters.preconditioner, default block_jacobi, minimize/preconditioner.hpp):
+// Preconditioned (parameters.preconditioner: block_jacobi, the default, or cholesky;
+// minimize/preconditioner.hpp):
 // the CG above with z = M⁻¹r in place of r in the directions and rᵀz in place of rᵀr, and the
 // trust region measured in the M-norm, ‖s‖_M ≤ Δ (Conn, Gould & Toint, Alg. 7.5.1); M is scaled
 // so that ‖s‖_M is in metres.
@@ -182,12 +183,16 @@ struct trust_region_parameters {
   /// Δ below this fraction of Δ_max ends the run as not converged.
   double min_radius_fraction = 1e-12;
   /// M of the inner CG (the trust region is then ‖s‖_M ≤ Δ); block_jacobi needs a landscape
-  /// with diagonal_blocks (the particle landscape), others run unpreconditioned.
+  /// with diagonal_blocks and cholesky one with curvature() (the particle landscape gives
+  /// both); other landscapes run unpreconditioned.
   preconditioner_kind preconditioner = preconditioner_kind::block_jacobi;
   /// After a rejected step, Armijo backtracking along it (α = 1/2, 1/4, ...) at most this many
   /// trials; an accepted α s is kept and Δ ← α ‖s‖. 0: reject only.
   std::size_t backtracks = 8;
   double block_floor_fraction = 0.3;  ///< block-Jacobi eigenvalue floor, in λ̄
+  double cholesky_shift = 1e-4;       ///< the Cholesky preconditioner's σ, in λ̄
+  /// an inner solve longer than this rebuilds the Cholesky factor
+  std::size_t cholesky_refresh_iterations = 25;
 };
 
 struct trust_region {
@@ -214,10 +219,14 @@ struct trust_region {
     auto hvp = [&](const field<D>& v, field<D>& out) { l.hessian_vector(v, out); };
     const energy_tracking tracking(l, true);  // its steps compare energies
     if (converged_at_start(l, c, r)) return r;
-    bool blocks = false;
+    bool blocks = false, factor = false;
     if constexpr (BlockDiagonalLandscape<L>)
       blocks = par.preconditioner == preconditioner_kind::block_jacobi;
+    if constexpr (ContactCurvatureLandscape<L>)
+      factor = par.preconditioner == preconditioner_kind::cholesky;
     block_jacobi_preconditioner<D> jacobi(par.block_floor_fraction);
+    cholesky_preconditioner<D> cholesky(par.cholesky_shift, par.cholesky_refresh_iterations);
+    std::size_t last_inner = 0;
     double previous_energy = std::numeric_limits<double>::quiet_NaN();
     for (std::size_t it = 1; it <= c.max_iterations; ++it) {
       g = -l.force();
@@ -233,7 +242,15 @@ struct trust_region {
           sub = steihaug<D>(hvp, jacobi, g, radius, forcing, max_inner, s, work);
         }
       }
-      if (!blocks) sub = steihaug<D>(hvp, g, radius, forcing, max_inner, s, work);
+      if constexpr (ContactCurvatureLandscape<L>) {
+        if (factor) {
+          cholesky.update(l, last_inner);
+          sub = steihaug<D>(hvp, cholesky, g, radius, forcing, max_inner, s, work);
+        }
+      }
+      if (!blocks && !factor) sub = steihaug<D>(hvp, g, radius, forcing, max_inner, s, work);
+      last_inner = sub.iterations;
+
       r.iterations = it;
       const double e_old = l.energy();
       double q = 0, taken = 0;  // taken: the fraction of s accepted after a rejection
@@ -244,8 +261,7 @@ struct trust_region {
         if (!accept) {
           l.reject(s, 1.0);
           double alpha = 0.5;
-          if (par.backtracks > 0 &&
-              armijo_backtrack(l, s, -dot(g, s), alpha, par.backtracks - 1))
+          if (par.backtracks > 0 && armijo_backtrack(l, s, -dot(g, s), alpha, par.backtracks - 1))
             taken = alpha;
         }
       } else {
