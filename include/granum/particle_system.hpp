@@ -158,10 +158,10 @@ template <class Box, class Search>
 vec<double, Box::dimension> move_box_checked(Box& box, const Search& search, double t) {
   const vec<double, Box::dimension> ratio = box.move_to(t);
   if (!(search.interaction_range() < 0.5 * box.lengths().minCoeff())) {
-    throw run_error(concat(
-        "minimum image became invalid at t = ", t, " s: the box length ", box.lengths().minCoeff(),
-        " m fell to twice the neighbour range ", search.interaction_range(),
-        " m or less; the deformation is too large for this box"));
+    throw run_error(concat("minimum image became invalid at t = ", t, " s: the box length ",
+                           box.lengths().minCoeff(), " m fell to twice the neighbour range ",
+                           search.interaction_range(),
+                           " m or less; the deformation is too large for this box"));
   }
   return ratio;
 }
@@ -205,7 +205,7 @@ bool search_reordering(const Search& search) noexcept {
 /// (stored velocities are peculiar), v − ε̇ ⊙ x under images_only.
 template <class Box, class Particles>
 vec<double, Box::dimension> peculiar_velocity(const Box& box, const Particles& p,
-                                             std::size_t i) noexcept {
+                                              std::size_t i) noexcept {
   vec<double, Box::dimension> v = p.velocities()[i].template cast<double>();
   if constexpr (!Box::drive_type::remaps_positions)
     v -= box.strain_rate().cwiseProduct(box.wrap(p.positions()[i]));
@@ -287,8 +287,8 @@ class particle_system {
   /// Whether the search has a skin to check each step (a Verlet list), or updates every step.
   static constexpr bool checks_skin =
       requires(const Search& s, const particles_type& q, const Boundary& b) {
-        s.moved_beyond(q, b, 0.0, std::size_t(0), std::size_t(0));
-      };
+    s.moved_beyond(q, b, 0.0, std::size_t(0), std::size_t(0));
+  };
   /// Overlap fraction δ/(r_i + r_j) at which a run counts as diverged.
   static constexpr double divergence_overlap = 0.5;
   /// Particles per block of the kernel (the unit of work and of summation order).
@@ -666,6 +666,39 @@ class particle_system {
     return total;
   }
 
+  /// What static_forces sums over the contacts of one evaluation.
+  struct static_sums {
+    double energy = 0;            ///< Σ φ(δ) (Energy), in block order, Neumaier-compensated
+    double force_sum = 0;         ///< Σ f over the contacts
+    double virial = 0;            ///< Σ f d
+    double relative_overlap = 0;  ///< max δ/(r_i + r_j)
+    std::size_t contacts = 0;     ///< touching pairs
+  };
+
+#if GRANUM_VECTOR_PAIRS
+  /// The conservative forces F = −∂E/∂x at p's positions, F_i = Σ_j φ'(δ_ij) n_ij (the law's
+  /// elastic force: velocities, dashpots and background friction play no part), in double
+  /// whatever the scalar, into force (D·N, the particles' order), with their sums (the energy
+  /// only with Energy). The kernel's two passes on threads_for(N) threads: the pairs by
+  /// partition (a branch-free loop per particle block into a chunk field, then the scatter into
+  /// the partition's array), then the partitions' arrays added per particle block in partition
+  /// order; block sums are added in block order, so forces and sums are the same bits for any
+  /// number of threads. The statics' evaluation (minimize::landscape without curvature).
+  template <bool Energy>
+  static_sums static_forces(const particles_type& p, double* force) {
+    static_sums out;
+    static_evaluation<true, Energy>(p, force, out);
+    return out;
+  }
+
+  /// The energy static_forces<true> sums at p's positions, to the bit, without the forces.
+  double static_energy(const particles_type& p) {
+    static_sums out;
+    static_evaluation<false, true>(p, nullptr, out);
+    return out.energy;
+  }
+#endif
+
  private:
   /// fn(contact_view) for the contacts among the pairs [begin, end) of the table.
   template <class Fn>
@@ -705,7 +738,9 @@ class particle_system {
   }
 
   /// Moves the box to t (ratio_ = the positions' map) and checks that the minimum image holds.
-  void move_box(double t) { ratio_ = detail::move_box_checked(box_, search_, t); }
+  void move_box(double t) {
+    ratio_ = detail::move_box_checked(box_, search_, t);
+  }
 
   damping::reference_frame friction_frame() const noexcept {
     if constexpr (Damping::enabled) {
@@ -983,6 +1018,143 @@ class particle_system {
     last_in_region ? detail::single_nowait(sum_flows) : errors_.single(sum_flows);
   }
 
+#if GRANUM_VECTOR_PAIRS
+  /// One particle block's sums in the statics' pass (see static_forces).
+  struct static_block {
+    double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
+    std::size_t contacts = 0;
+  };
+  /// A partition's chunk fields in the statics' pass: f_k n_k and φ_k of one block's pairs.
+  struct static_scratch {
+    std::vector<double> force, energy;
+  };
+
+  /// sum + e with Neumaier's compensation: the lost low-order part goes to `compensation`.
+  GRANUM_ALWAYS_INLINE static void add_compensated(double& sum, double& compensation,
+                                                   double e) noexcept {
+    const double t = sum + e;
+    compensation += std::abs(sum) >= std::abs(e) ? (sum - t) + e : (e - t) + sum;
+    sum = t;
+  }
+
+  /// The statics' pair pass on block b (Forces: f n scattered into `force`; Energy: φ summed).
+  template <bool Forces, bool Energy>
+  void static_pair_pass(const particles_type& p, std::size_t b, double* __restrict force,
+                        static_scratch& scratch, static_block& sums) const {
+    using S = scalar_type;
+    constexpr int D = dimension;
+    const auto& table = pairs();
+    const std::size_t n = p.size();
+    const std::uint32_t* rows = table.row_offsets().data();
+    const std::size_t begin = rows[std::min(n, b * particle_block)];
+    const std::size_t end = rows[std::min(n, (b + 1) * particle_block)];
+    const double* __restrict x = p.positions().data()->data();
+    const S* __restrict radius = p.radii().data();
+    const std::uint32_t* __restrict first = table.first();
+    const std::uint32_t* __restrict second = table.second();
+    double* __restrict pair_force = scratch.force.data();
+    double* __restrict pair_energy = scratch.energy.data();
+    const pair_frame frame = this->frame();
+    const Law law = law_;
+    double force_sum = 0, virial = 0, relative = 0;
+    int touching = 0;
+#if GRANUM_PAIR_SIMD
+#pragma omp simd reduction(+ : force_sum, virial, touching) reduction(max : relative)
+#else
+    GRANUM_IVDEP
+#endif
+    for (std::size_t k = begin; k < end; ++k) {
+      const std::size_t i = first[k], j = second[k];
+      const auto g = nearest_pair_geometry<double, D>(x, i, j, frame.l, frame.inverse_l,
+                                                      double(radius[i]), double(radius[j]));
+      const double on = g.touching ? 1.0 : 0.0;
+      // a pair apart is given the law at zero overlap, times 0
+      const contact::normal_contact<S> c{S(g.touching ? g.overlap : 0.0), S(0), radius[i],
+                                         radius[j]};
+      if constexpr (Forces) {
+        const double f = on * double(law.elastic_force(c));
+        for (int a = 0; a < D; ++a) pair_force[(k - begin) * D + a] = f * g.normal[a];
+        force_sum += f;
+        virial += f * g.distance;
+        touching += g.touching;
+        relative = std::max(relative, on * (g.overlap / g.contact_distance));
+      }
+      if constexpr (Energy) pair_energy[k - begin] = on * double(law.energy(c));
+    }
+    double energy = 0, compensation = 0;
+    for (std::size_t k = begin; k < end; ++k) {
+      if constexpr (Forces) {
+        // i's components, then j's, through pointers to each particle's D-vector
+        double* __restrict force_i = force + std::size_t(first[k]) * D;
+        double* __restrict force_j = force + std::size_t(second[k]) * D;
+        const double* fk = pair_force + (k - begin) * D;
+        for (int a = 0; a < D; ++a) force_i[a] += fk[a];
+        for (int a = 0; a < D; ++a) force_j[a] -= fk[a];
+      }
+      if constexpr (Energy) add_compensated(energy, compensation, pair_energy[k - begin]);
+    }
+    sums = {energy, compensation, force_sum, virial, relative, std::size_t(touching)};
+  }
+
+  template <bool Forces, bool Energy>
+  void static_evaluation(const particles_type& p, double* force, static_sums& out) {
+    const std::size_t n = p.size();
+    const std::size_t blocks = detail::block_count(n, particle_block);
+    const std::size_t partitions = partition_count(blocks);
+    // buffers: each partition's scratch holds the largest block's pairs
+    const std::size_t largest = largest_block_pairs(n);
+    static_scratch_.resize(partitions);
+    for (auto& scratch : static_scratch_) {
+      if (scratch.force.size() < largest * dimension) scratch.force.resize(largest * dimension);
+      if (scratch.energy.size() < largest) scratch.energy.resize(largest);
+    }
+    static_blocks_.assign(blocks, static_block{});
+    if constexpr (Forces) {
+      static_partial_.resize(partitions - 1);
+      for (auto& f : static_partial_) f.resize(n * std::size_t(dimension));
+    }
+    auto partition = [&](std::size_t c) {
+      double* target = nullptr;
+      if constexpr (Forces) {
+        target = c == 0 ? force : static_partial_[c - 1].data();
+        std::fill(target, target + n * std::size_t(dimension), 0.0);
+      }
+      for (std::size_t b = c * blocks / partitions; b < (c + 1) * blocks / partitions; ++b)
+        static_pair_pass<Forces, Energy>(p, b, target, static_scratch_[c], static_blocks_[b]);
+    };
+    auto finish = [&](std::size_t b) {
+      const std::size_t begin = b * particle_block * dimension;
+      const std::size_t end = std::min(n, (b + 1) * particle_block) * dimension;
+      for (std::size_t c = 1; c < partitions; ++c) {
+        const double* __restrict partial = static_partial_[c - 1].data();
+        for (std::size_t m = begin; m < end; ++m) force[m] += partial[m];
+      }
+    };
+    detail::parallel_region(threads_for(n), [&] {
+      if (detail::team_size() == 1) {
+        for (std::size_t c = 0; c < partitions; ++c) partition(c);
+        if constexpr (Forces)
+          for (std::size_t b = 0; b < blocks; ++b) finish(b);
+      } else {
+        detail::for_blocks(partitions, partition);
+        if constexpr (Forces) detail::for_blocks(blocks, finish);
+      }
+    });
+    double compensation = 0;
+    for (const static_block& s : static_blocks_) {
+      if constexpr (Energy) {
+        add_compensated(out.energy, compensation, s.energy);
+        compensation += s.compensation;
+      }
+      out.force_sum += s.force_sum;
+      out.virial += s.virial;
+      out.relative_overlap = std::max(out.relative_overlap, s.relative_overlap);
+      out.contacts += s.contacts;
+    }
+    out.energy += compensation;
+  }
+#endif
+
   /// Partitions of pass 1 for `blocks` blocks: options().force_partitions, at most one per block.
   std::size_t partition_count(std::size_t blocks) const noexcept {
     return std::max<std::size_t>(1, std::min<std::size_t>(options_.force_partitions, blocks));
@@ -1002,8 +1174,7 @@ class particle_system {
   /// or rebuilt outside a step may need larger ones.
   bool buffers_fit(std::size_t n) const {
     const std::size_t blocks = detail::block_count(n, particle_block);
-    if (block_dashpot_.size() != blocks || scratch_.size() != partition_count(blocks))
-      return false;
+    if (block_dashpot_.size() != blocks || scratch_.size() != partition_count(blocks)) return false;
     for (const auto& f : partial_force_)
       if (f.size() != n * std::size_t(dimension)) return false;
 #if GRANUM_VECTOR_PAIRS
@@ -1055,6 +1226,12 @@ class particle_system {
   std::vector<std::vector<scalar_type>> partial_force_;
   std::vector<double> block_dashpot_, block_box_, block_background_;
   std::vector<char> block_excessive_;
+#if GRANUM_VECTOR_PAIRS
+  // the statics' pass (static_forces)
+  std::vector<static_scratch> static_scratch_;  // one per partition
+  std::vector<std::vector<double>> static_partial_;
+  std::vector<static_block> static_blocks_;
+#endif
 };
 
 }  // namespace granum

@@ -210,8 +210,7 @@ TEST_CASE("FIRE's masses are a metric: uniform and physical masses reach one min
                        doctest::Contains("unknown FIRE masses 'heavy'"), invalid_input);
   auto hybrid = gm::make_minimizer("fire-newton");
   gm::set_fire_masses(hybrid, gm::fire_masses::physical);
-  CHECK(std::get<gm::fire_newton>(hybrid).through.parameters.masses ==
-        gm::fire_masses::physical);
+  CHECK(std::get<gm::fire_newton>(hybrid).through.parameters.masses == gm::fire_masses::physical);
 
   auto s = testing::random_disks<2>(150, 0.88, 53);
   auto sys = make_system<2>(s.lengths);
@@ -229,8 +228,8 @@ TEST_CASE("FIRE's masses are a metric: uniform and physical masses reach one min
       const auto r = variant == 0 ? gm::minimize(local, p, f, gm::convergence::relative(1e-10))
                                   : gm::minimize(local, p, f2, gm::convergence::relative(1e-10));
       REQUIRE(r.converged());
-      MESSAGE(std::string(r.solver), " on ", std::string(gm::to_string(masses)), " masses: ",
-              r.iterations, " iterations");
+      MESSAGE(std::string(r.solver), " on ", std::string(gm::to_string(masses)),
+              " masses: ", r.iterations, " iterations");
       CHECK(r.energy == doctest::Approx(reference).epsilon(1e-10));
       iterations[masses == gm::fire_masses::physical][variant] = r.iterations;
     }
@@ -294,6 +293,60 @@ TEST_CASE("an energy left pending is summed on demand, to the bit; FIRE leaves i
   REQUIRE(seen > 0);
   CHECK(pending == 0);
   CHECK_FALSE(by_energy.tracks_energy());
+}
+
+/// The landscape's evaluation through the kernel (particle_system::static_forces) on 1, 2 and 3
+/// threads, and a FIRE run on each: the same bits; the forces and energy those of the scalar
+/// loop (curvature kept) to rounding.
+template <int D>
+void check_threaded_statics(double phi) {
+  // enough particles for threads to engage (particle_system::min_particles_per_thread)
+  const std::size_t n = 3 * decltype(make_system<D>({}))::min_particles_per_thread + 100;
+  const auto s = testing::random_disks<D>(n, phi, 41);
+  struct outcome {
+    gm::field<D> force, after;
+    double energy, max_force, mean_force;
+    std::size_t contacts, iterations;
+  };
+  auto run = [&](int threads) {
+    auto p = s.p;
+    auto sys = make_system<D>(s.lengths);
+    sys.set_threads(threads);
+    gm::landscape<decltype(sys)> l(sys, p, false);
+    l.evaluate();
+    outcome o{l.force(),          {}, l.energy(), l.max_force(), l.mean_contact_force(),
+              l.state().contacts, 0};
+    gm::convergence c = gm::convergence::relative(1e-10);
+    c.max_iterations = 200;
+    o.iterations = gm::fire{}.run(l, c).iterations;
+    o.after = l.force();
+    return o;
+  };
+  const outcome one = run(1);
+  REQUIRE(one.contacts > n);
+  for (int threads : {2, 3}) {
+    const outcome other = run(threads);
+    CHECK(other.force == one.force);
+    CHECK(other.energy == one.energy);
+    CHECK(other.max_force == one.max_force);
+    CHECK(other.mean_force == one.mean_force);
+    CHECK(other.iterations == one.iterations);
+    CHECK(other.after == one.after);
+  }
+  // against the scalar loop of the curvature evaluations (pair order)
+  auto p = s.p;
+  auto sys = make_system<D>(s.lengths);
+  gm::landscape<decltype(sys)> scalar(sys, p, true);
+  scalar.evaluate();
+  CHECK(scalar.state().contacts == one.contacts);
+  CHECK((scalar.force() - one.force).cwiseAbs().maxCoeff() <= 1e-12 * one.max_force);
+  CHECK(scalar.energy() == doctest::Approx(one.energy).epsilon(1e-13));
+  CHECK(scalar.mean_contact_force() == doctest::Approx(one.mean_force).epsilon(1e-13));
+}
+
+TEST_CASE("statics through the kernel: the same bits on 1, 2 and 3 threads, 2D and 3D") {
+  check_threaded_statics<2>(0.88);
+  check_threaded_statics<3>(0.68);
 }
 
 TEST_CASE("Steihaug CG: interior Newton step, boundary, negative curvature") {

@@ -155,9 +155,9 @@ class landscape_base {
 template <ForceSystem System>
 class landscape : public detail::landscape_base<landscape<System>, System::dimension> {
   using base = detail::landscape_base<landscape<System>, System::dimension>;
-  using base::state_;
   using base::active_;
   using base::evaluations_;
+  using base::state_;
 
  public:
   using particles_type = typename System::particles_type;
@@ -213,9 +213,11 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   /// Forces, energy and contact statistics at the current positions.
   void evaluate() {
 #if GRANUM_VECTOR_PAIRS
-    if (!keep_curvature_) {
-      if (has_energy && !track_energy_) return evaluate_vectorised<false>();
-      return evaluate_vectorised<true>();
+    if constexpr (kernel_statics) {
+      if (!keep_curvature_) {
+        if (has_energy && !track_energy_) return evaluate_vectorised<false>();
+        return evaluate_vectorised<true>();
+      }
     }
 #endif
     auto& st = state_[active_];
@@ -257,138 +259,40 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   }
 
 #if GRANUM_VECTOR_PAIRS
-  /// Pairs per chunk of the vectorised loops: the chunk's fields stay in the L1 cache.
-  static constexpr std::size_t chunk = 1024;
-  /// What the vectorised pair loops read: positions, radii, the table's pairs and the box.
-  struct pair_inputs {
-    const double* x;
-    const scalar_type* radius;
-    const std::uint32_t* first;
-    const std::uint32_t* second;
-    std::size_t pairs;
-    double l[dimension], inverse_l[dimension];
+  /// Whether the system evaluates the statics in its kernel (particle_system::static_forces).
+  static constexpr bool kernel_statics = requires(System & s, const particles_type& q, double* f) {
+    s.template static_forces<true>(q, f);
+    s.static_energy(q);
   };
-  pair_inputs inputs() const {
-    const auto& table = sys_.pairs();
-    pair_inputs in{p_.positions().data()->data(), p_.radii().data(), table.first(),
-                   table.second(), table.size(), {}, {}};
-    for (int a = 0; a < dimension; ++a) {
-      in.l[a] = sys_.boundary().lengths()[a];
-      in.inverse_l[a] = 1.0 / in.l[a];
-    }
-    return in;
-  }
-  /// The contact of a pair at rest, at zero overlap when it is apart (the branch-free loops
-  /// multiply what the law gives for it by 0).
-  GRANUM_ALWAYS_INLINE static contact::normal_contact<scalar_type> at_rest(
-      const contact_geometry<double, dimension>& g, scalar_type radius_i,
-      scalar_type radius_j) noexcept {
-    return {scalar_type(g.touching ? g.overlap : 0.0), scalar_type(0), radius_i, radius_j};
-  }
 
-  /// evaluate() without curvature, in chunks of pairs: a branch-free loop the compiler vectorises
-  /// (every pair under its nearest image, a pair apart given the law at zero overlap times 0)
-  /// writes each pair's f n and φ, then a scalar loop adds them to the particles in pair order and
-  /// sums the energies with Neumaier's compensation, as evaluate()'s loop does. Without Energy the
-  /// energies are left pending (pending_energy() sums them the same way).
+  /// evaluate() without curvature, through the system's kernel (static_forces: the pair pass
+  /// by partition and particle block on the system's threads, the same bits for any number).
+  /// Without Energy the energy is left pending (pending_energy() sums it the same way).
   template <bool Energy>
-  void evaluate_vectorised() {
-    constexpr int D = dimension;
-    using S = scalar_type;
+  void evaluate_vectorised() requires kernel_statics {
     auto& st = state_[active_];
-    st.force.setZero(D, Eigen::Index(size()));
-    double* __restrict out = st.force.data();
-    const pair_inputs in = inputs();
-    const double* __restrict x = in.x;
-    const S* __restrict radius = in.radius;
-    const std::uint32_t* __restrict first = in.first;
-    const std::uint32_t* __restrict second = in.second;
-    const law_type law = sys_.law();
-    chunk_force_.resize(chunk * D);
-    chunk_energy_.resize(chunk);
-    double* __restrict pair_force = chunk_force_.data();
-    double* __restrict pair_energy = chunk_energy_.data();
-    double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
-    std::size_t contacts = 0;
-    for (std::size_t begin = 0; begin < in.pairs; begin += chunk) {
-      const std::size_t end = std::min(in.pairs, begin + chunk);
-      double chunk_force_sum = 0, chunk_virial = 0, chunk_relative = 0;
-      int touching = 0;
-#if GRANUM_PAIR_SIMD
-#pragma omp simd reduction(+ : chunk_force_sum, chunk_virial, touching) \
-    reduction(max : chunk_relative)
-#else
-      GRANUM_IVDEP
-#endif
-      for (std::size_t k = begin; k < end; ++k) {
-        const std::size_t i = first[k], j = second[k];
-        const auto g = nearest_pair_geometry<double, D>(x, i, j, in.l, in.inverse_l,
-                                                        double(radius[i]), double(radius[j]));
-        const double on = g.touching ? 1.0 : 0.0;
-        const auto c = at_rest(g, radius[i], radius[j]);
-        const double f = on * double(law.elastic_force(c));
-        for (int a = 0; a < D; ++a) pair_force[(k - begin) * D + a] = f * g.normal[a];
-        if constexpr (has_energy && Energy) pair_energy[k - begin] = on * double(law.energy(c));
-        chunk_force_sum += f;
-        chunk_virial += f * g.distance;
-        touching += g.touching;
-        chunk_relative = std::max(chunk_relative, on * (g.overlap / g.contact_distance));
-      }
-      for (std::size_t k = begin; k < end; ++k) {
-        // i's components, then j's, through pointers to each particle's D-vector (adjacent
-        // components to the compiler, which then loads and stores each vector at once)
-        double* __restrict out_i = out + std::size_t(first[k]) * D;
-        double* __restrict out_j = out + std::size_t(second[k]) * D;
-        const double* fk = pair_force + (k - begin) * D;
-        for (int a = 0; a < D; ++a) out_i[a] += fk[a];
-        for (int a = 0; a < D; ++a) out_j[a] -= fk[a];
-        if constexpr (has_energy && Energy)
-          add_compensated(energy, compensation, pair_energy[k - begin]);
-      }
-      force_sum += chunk_force_sum;
-      virial += chunk_virial;
-      contacts += std::size_t(touching);
-      relative_overlap = std::max(relative_overlap, chunk_relative);
-    }
-    finish_evaluation(st, energy + compensation, contacts, force_sum, virial, relative_overlap);
+    st.force.resize(dimension, Eigen::Index(size()));
+    const auto sums = sys_.template static_forces < has_energy && Energy > (p_, st.force.data());
+    finish_evaluation(st, sums.energy, sums.contacts, sums.force_sum, sums.virial,
+                      sums.relative_overlap);
     st.energy_pending = has_energy && !Energy;
   }
 #endif
 
-  /// The energy of the current positions as an evaluation sums it (the pairs' φ in pair order,
-  /// Neumaier's compensation), without the forces.
+  /// The energy of the current positions as an evaluation sums it, without the forces.
   double pending_energy() const {
     if constexpr (!has_energy) {
       return std::numeric_limits<double>::quiet_NaN();
     } else {
-      double energy = 0, compensation = 0;
 #if GRANUM_VECTOR_PAIRS
-      const pair_inputs in = inputs();
-      const law_type law = sys_.law();
-      double pair_energy[chunk];
-      for (std::size_t begin = 0; begin < in.pairs; begin += chunk) {
-        const std::size_t end = std::min(in.pairs, begin + chunk);
-#if GRANUM_PAIR_SIMD
-#pragma omp simd
-#else
-        GRANUM_IVDEP
+      if constexpr (kernel_statics) return sys_.static_energy(p_);
 #endif
-        for (std::size_t k = begin; k < end; ++k) {
-          const std::size_t i = in.first[k], j = in.second[k];
-          const auto g = nearest_pair_geometry<double, dimension>(
-              in.x, i, j, in.l, in.inverse_l, double(in.radius[i]), double(in.radius[j]));
-          const double on = g.touching ? 1.0 : 0.0;
-          pair_energy[k - begin] = on * double(law.energy(at_rest(g, in.radius[i], in.radius[j])));
-        }
-        for (std::size_t k = begin; k < end; ++k)
-          add_compensated(energy, compensation, pair_energy[k - begin]);
-      }
-#else
-      for_each_touching([&](std::uint32_t, std::uint32_t, const contact_geometry<double, dimension>&,
+      double energy = 0, compensation = 0;
+      for_each_touching([&](std::uint32_t, std::uint32_t,
+                            const contact_geometry<double, dimension>&,
                             const contact::normal_contact<scalar_type>& c) {
         add_compensated(energy, compensation, double(sys_.law().energy(c)));
       });
-#endif
       return energy + compensation;
     }
   }
@@ -432,7 +336,9 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   const std::vector<contact_curvature<dimension>>& curvature() const noexcept {
     return state().curvature;
   }
-  bool keeps_curvature() const noexcept { return keep_curvature_; }
+  bool keeps_curvature() const noexcept {
+    return keep_curvature_;
+  }
 
   /// x += alpha s, then updates the neighbour search.
   void move(const field_type& s, double alpha) {
@@ -514,7 +420,6 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   bool reordering_;
   bool track_energy_ = true;
   std::size_t products_ = 0;
-  std::vector<double> chunk_force_, chunk_energy_;  // evaluate_vectorised's pair fields
 };
 
 }  // namespace granum::minimize
