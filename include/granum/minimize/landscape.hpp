@@ -17,7 +17,10 @@
 // particle k. While a landscape exists it turns the neighbour list's reordering off (and restores
 // it when it goes), so particle k stays particle k. Positions are only ever changed by adding
 // displacements, which commutes with the list's wrapping into the box. The pair geometry is the
-// kernel's (core/contact_geometry.hpp), over the search's pair table.
+// kernel's (core/contact_geometry.hpp), over the search's pair table. An evaluation without
+// curvature (FIRE, CG, L-BFGS) runs in the system's kernel (particle_system::static_forces, on its
+// threads, the same bits for any number); one that keeps curvature (the Newton steps) is the
+// serial loop here, in pair order, which stores each contact's κ, f and n.
 
 #include <Eigen/Core>
 #include <algorithm>
