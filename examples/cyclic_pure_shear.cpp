@@ -478,9 +478,18 @@ int run(const config& c) {
   vec<double, D> lengths;
   double dt = c.dt, p0 = 0, mean_diameter = 0;
   std::size_t steps_per_cycle = c.statics() ? c.strain_steps_per_cycle : c.steps_per_cycle;
+  // the shear's seconds before this process (a restart), so that summary.json gives the run's
+  // whole cost; a checkpoint written before they were recorded leaves them unknown
+  double earlier_wall = 0, earlier_cpu = 0;
+  bool earlier_known = true;
   if (saved) {
     const io::json j = io::json::parse(saved->text("run.program"));  // doubles round-trip
     summary = j.at("summary"), warnings = j.at("warnings"), steps_per_cycle = j.at("steps");
+    if (const auto e = j.find("elapsed"); e != j.end()) {
+      earlier_wall = e->at("shear_wall_seconds"), earlier_cpu = e->at("shear_cpu_seconds");
+    } else {
+      earlier_known = false;
+    }
     const auto d = j.at("derived").get<std::array<double, 3 + D>>();
     dt = d[0], p0 = d[1], mean_diameter = d[2];
     for (int a = 0; a < D; ++a) lengths[a] = d[3 + a];
@@ -602,18 +611,29 @@ int run(const config& c) {
   contact_network<D> contacts(out, c.contacts_every);
   progress_line progress(!c.quiet);
   if (saved) restore_accumulated(*saved, trace, balance, vtk);
+  const std::size_t first_step = saved ? state.step : 0;
+  std::chrono::steady_clock::time_point run_start;
+  std::clock_t cpu_start = 0;
   checkpoint_writer writer(
       c.output + "/checkpoint.bin", c.checkpoint_every, c.flags, state, out,
       [&](io::checkpoint& cp) {
         io::json j = {{"summary", summary}, {"warnings", warnings}, {"steps", steps_per_cycle}};
         j["derived"] = {dt, p0, mean_diameter};
         for (int a = 0; a < D; ++a) j["derived"].push_back(lengths[a]);
+        if (earlier_known) {
+          const double piece =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
+          j["elapsed"] = {
+              {"shear_wall_seconds", earlier_wall + piece},
+              {"shear_cpu_seconds",
+               earlier_cpu + double(std::clock() - cpu_start) / CLOCKS_PER_SEC}};
+        }
         cp.put_text("run.program", j.dump());
         save_accumulated(cp, trace, balance, vtk);
       });
   install_stop_signals();
-  const auto run_start = std::chrono::steady_clock::now();
-  const std::clock_t cpu_start = std::clock();
+  run_start = std::chrono::steady_clock::now();
+  cpu_start = std::clock();
   run_result result;
   if (!c.statics()) {
     result = run_cycles(dynamics<>{dt, steps_per_cycle, c.samples_per_cycle}, sys, p, c.cycles,
@@ -682,11 +702,26 @@ int run(const config& c) {
                          {"overridden", c.preset_overrides}};
   summary["build"] = io::build_description();
   if (writer.signal) result.message = writer.interruption();
-  summary.update(io::run_outcome(result, p.size(), shear_wall, c.statics(),
+  // the run's whole shear when the earlier pieces' seconds are known, this process's otherwise
+  // (then the speed is this process's steps over its seconds)
+  run_result counted = result;
+  if (!earlier_known) counted.steps = result.steps - std::min(result.steps, first_step);
+  summary.update(io::run_outcome(counted, p.size(), earlier_wall + shear_wall, c.statics(),
                                  writer.signal ? "interrupted" : ""));
-  summary.update({{"shear_cpu_time_seconds", shear_cpu},  // every thread's, as std::clock
+  summary["steps"] = result.steps;
+  summary.update({{"shear_cpu_time_seconds", earlier_cpu + shear_cpu},  // every thread's
                   {"wall_time_seconds", wall},
                   {"initial_pressure", p0}});
+  if (saved)
+    summary["this_process"] = {
+        {"first_step", first_step},
+        {"steps", result.steps - std::min(result.steps, first_step)},
+        {"shear_wall_time_seconds", shear_wall},
+        {"shear_cpu_time_seconds", shear_cpu},
+        {"shear_times",
+         earlier_known ? "the whole run's: earlier processes' seconds from the checkpoint"
+                       : "this process's only: the checkpoint predates the record of earlier "
+                         "processes' seconds"}};
   if (!c.statics()) {
     const auto tracked = [&](double v) {
       return c.untracked ? io::json("not tracked (--no-energy-tracking)") : io::json(v);

@@ -109,7 +109,7 @@ READINGS = {
 FACTORS = ("amplitude", "profile", "drive", "seed", "particles", "preparation", "rate")
 COLUMNS = ["setting", "seed", "N", "cycles", "p0", "p10", "p50", "p100", "p200", "p_limit",
            "limit_over_p0", "cycles_to_5pct", "max_ekin_over_epot", "quasi_static",
-           "steps_per_cycle", "cpu_seconds", "wall_seconds", "status", "run"]
+           "steps_per_cycle", "cpu_seconds", "wall_seconds", "cost_covers", "status", "run"]
 SEED_P0, SEED_LIMIT, SEED_LIMIT_FROM = 25.0, 6.5, 100  # the seed's figure 3 [N/m], [cycle]
 QUASI_STATIC = "quasi-static"  # the rate factor's value for the static solver's steps
 STRAIN_STEPS_PER_CYCLE = 80  # the program's default, which the quasi-static runs keep
@@ -355,8 +355,22 @@ def measures(directory, args, seed, particles):
         "steps_per_cycle": params.get("steps_per_cycle", ""),
         "cpu_seconds": f"{share * s.get('shear_cpu_time_seconds', float('nan')):.1f}",
         "wall_seconds": f"{share * s.get('shear_wall_time_seconds', float('nan')):.1f}",
+        "cost_covers": cost_covers(s),
         "status": s.get("status"), "run": os.path.relpath(directory, ROOT),
     }
+
+
+def cost_covers(summary):
+    """What a summary's shear seconds cover: the whole run, or (a run resumed from a checkpoint
+    written before the program recorded its earlier processes' seconds) only the last process."""
+    if summary.get("status") == "partial":
+        return ""
+    piece = summary.get("this_process")
+    if piece is None:
+        return "whole run" if "shear_wall_time_seconds" in summary else ""
+    if str(piece.get("shear_times", "")).startswith("the whole run"):
+        return "whole run"
+    return f"last process only (from step {piece.get('first_step')})"
 
 
 def max_energy_ratio(directory, cycles):

@@ -18,7 +18,8 @@ import subprocess
 import sys
 
 COLUMNS = ("setting,seed,N,cycles,p0,p10,p50,p100,p200,p_limit,limit_over_p0,cycles_to_5pct,"
-           "max_ekin_over_epot,quasi_static,steps_per_cycle,cpu_seconds,wall_seconds,status,run")
+           "max_ekin_over_epot,quasi_static,steps_per_cycle,cpu_seconds,wall_seconds,cost_covers,status,"
+           "run")
 failures = []
 
 
@@ -103,6 +104,8 @@ def main():
     check([r["setting"] for r in rows] == ["default", "images-only-absolute"]
           and all(r["seed"] == "3" and r["N"] == "60" and r["cycles"] == "3" for r in rows),
           "one row per setting, with the seed, N and cycles run")
+    check(all(r["cost_covers"] == "whole run" and float(r["cpu_seconds"]) >= 0 for r in rows),
+          "the cost columns cover each whole run")
     for row in rows:
         run_dir = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
             os.path.abspath(tool)))), row["run"])

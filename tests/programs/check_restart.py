@@ -69,6 +69,16 @@ def main():
             os.path.join(ext, "checkpoint.bin"), "--threads", "2", *quiet)
     check(r.returncode == 0, f"--restart --cycles 2 exits 0 ({r.stderr.strip()[-200:]})")
     same_outputs(whole, ext, "extended from the end of cycle 1")
+    with open(os.path.join(ext, "summary.json")) as f:
+        resumed = json.load(f)
+    piece = resumed.get("this_process", {})
+    check(piece.get("first_step") == 4000 and piece.get("steps") == 4000
+          and resumed.get("steps") == 8000
+          and str(piece.get("shear_times", "")).startswith("the whole run")
+          and resumed["shear_wall_time_seconds"] > piece.get("shear_wall_time_seconds", 1e300) > 0
+          and resumed["shear_cpu_time_seconds"] >= piece.get("shear_cpu_time_seconds", 1e300),
+          "the resumed run's summary: the whole run's shear seconds (the first process's from "
+          f"the checkpoint) and this process's steps and seconds ({piece})")
 
     # 2. checkpointed at step 2900: after the reversal and between samples; the run went on to
     # step 4000, and the restart cuts its outputs back to step 2900
