@@ -2,6 +2,7 @@
 // energy; Steihaug handles negative curvature and the boundary; a system without a Hessian is
 // refused at compile time; the minimisers run on an analytic landscape without particles.
 #include <doctest/doctest.h>
+#include <random>
 
 #include <Eigen/LU>
 #include <limits>
@@ -347,6 +348,37 @@ void check_threaded_statics(double phi) {
 TEST_CASE("statics through the kernel: the same bits on 1, 2 and 3 threads, 2D and 3D") {
   check_threaded_statics<2>(0.88);
   check_threaded_statics<3>(0.68);
+}
+
+TEST_CASE("a landscape checks its neighbour list only once its moves could have left the skin") {
+  // moves of every size, from far below the skin to past it: after each, the forces are those of
+  // a fresh landscape at the same positions (its own list check), the same contacts
+  auto s = testing::random_disks<2>(400, 0.86, 43);
+  auto sys = make_system<2>(s.lengths);
+  gm::landscape<decltype(sys)> l(sys, s.p, false);
+  l.evaluate();
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  const std::size_t builds_before = sys.search().rebuild_count();
+  for (int move = 0; move < 60; ++move) {
+    gm::field<2> step(2, Eigen::Index(s.p.size()));
+    for (Eigen::Index k = 0; k < step.size(); ++k) step.data()[k] = normal(rng);
+    const double size = testing::min_radius * (move % 3 == 0 ? 2e-2 : 1e-6);
+    if (move % 2 == 0) {
+      l.move(step, size);
+    } else {
+      const double largest = step.cwiseAbs().maxCoeff();
+      l.move(step, size, largest, true);
+    }
+    l.evaluate();
+    auto q = s.p;
+    auto fresh_system = make_system<2>(s.lengths);
+    gm::landscape<decltype(fresh_system)> fresh(fresh_system, q, false);
+    fresh.evaluate();
+    REQUIRE(fresh.state().contacts == l.state().contacts);
+    CHECK((fresh.force() - l.force()).cwiseAbs().maxCoeff() <= 1e-12 * l.max_force());
+  }
+  CHECK(sys.search().rebuild_count() > builds_before);  // the large moves rebuilt it
 }
 
 TEST_CASE("Steihaug CG: interior Newton step, boundary, negative curvature") {

@@ -113,6 +113,74 @@ struct fire_parameters {
 
 namespace detail {
 
+/// FIRE's test quantities of one iteration: the power F·v, |F|² and |v|².
+struct fire_sums {
+  double power = 0, forces = 0, velocities = 0;
+};
+
+/// F·v, |F|² and |v|² in one pass.
+template <int D>
+fire_sums fire_sums_of(const field<D>& f, const field<D>& v) {
+  const double* __restrict fp = f.data();
+  const double* __restrict vp = v.data();
+  const std::size_t m = std::size_t(f.size());
+  double power = 0, forces = 0, velocities = 0;
+#if GRANUM_PAIR_SIMD
+#pragma omp simd reduction(+ : power, forces, velocities)
+#endif
+  for (std::size_t k = 0; k < m; ++k) {
+    power += fp[k] * vp[k];
+    forces += fp[k] * fp[k];
+    velocities += vp[k] * vp[k];
+  }
+  return {power, forces, velocities};
+}
+
+/// v += h F ⊙ w (w: 1/m in every component), then fire_sums_of(F, v), in one pass: the second
+/// half-kick of an iteration and the next one's test.
+template <int D>
+fire_sums kick_and_sum(field<D>& v, const field<D>& f, const field<D>& w, double h) {
+  double* __restrict vp = v.data();
+  const double* __restrict fp = f.data();
+  const double* __restrict wp = w.data();
+  const std::size_t m = std::size_t(f.size());
+  double power = 0, forces = 0, velocities = 0;
+#if GRANUM_PAIR_SIMD
+#pragma omp simd reduction(+ : power, forces, velocities)
+#endif
+  for (std::size_t k = 0; k < m; ++k) {
+    const double vk = vp[k] + h * (fp[k] * wp[k]);
+    vp[k] = vk;
+    power += fp[k] * vk;
+    forces += fp[k] * fp[k];
+    velocities += vk * vk;
+  }
+  return {power, forces, velocities};
+}
+
+/// v ← a1 v + a2 F (mix) and then v += h F ⊙ w, in one pass; returns max_k |v_k| over the
+/// components.
+template <int D>
+double mix_kick_max(field<D>& v, const field<D>& f, const field<D>& w, bool mix, double a1,
+                    double a2, double h) {
+  double* __restrict vp = v.data();
+  const double* __restrict fp = f.data();
+  const double* __restrict wp = w.data();
+  const std::size_t m = std::size_t(f.size());
+  if (!mix) a1 = 1, a2 = 0;
+  double largest = 0;
+#if GRANUM_PAIR_SIMD
+#pragma omp simd reduction(max : largest)
+#endif
+  for (std::size_t k = 0; k < m; ++k) {
+    const double mixed = a1 * vp[k] + a2 * fp[k];
+    const double vk = mixed + h * (fp[k] * wp[k]);
+    vp[k] = vk;
+    largest = std::max(largest, std::abs(vk));
+  }
+  return largest;
+}
+
 template <class Landscape>
 minimize_result run_fire(const fire_parameters& par, Landscape& l, const convergence& c,
                          const char* name) {
@@ -147,15 +215,19 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
   const bool euler = par.integrator == fire_integrator::semi_implicit_euler;
   double best = std::numeric_limits<double>::infinity();  // the smallest residual, and when
   std::size_t best_at = 0;
+  fire_sums next;  // the velocity Verlet step's second kick sums the next iteration's test
+  bool summed = false;
   for (std::size_t it = 1; it <= c.max_iterations; ++it) {
     const field<D>& f = l.force();
-    const double power = dot(f, v);
+    const fire_sums sums = summed ? next : fire_sums_of(f, v);
+    summed = false;
+    const double power = sums.power;
     bool mix = false;
     double a1 = 1, a2 = 0;
     if (power > 0) {
-      const double fnorm = f.norm();
+      const double fnorm = std::sqrt(sums.forces);
       a1 = 1 - alpha;
-      a2 = fnorm > 0 ? alpha * v.norm() / fnorm : 0.0;
+      a2 = fnorm > 0 ? alpha * std::sqrt(sums.velocities) / fnorm : 0.0;
       mix = true;
       uphill_run = 0;
       if (it - last_uphill > par.delay) {
@@ -190,13 +262,15 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
       l.evaluate();
     } else {
       // FIRE 2006: mixing, then a velocity Verlet step
-      if (mix) v = a1 * v + a2 * f;
-      v += (0.5 * dt) * f.cwiseProduct(inverse_mass_field);
-      const double vmax = v.cwiseAbs().maxCoeff();
+      const double vmax = mix_kick_max(v, f, inverse_mass_field, mix, a1, a2, 0.5 * dt);
       const double dtv = dt * vmax > max_move ? max_move / vmax : dt;
-      l.move(v, dtv);
+      if constexpr (requires { l.move(v, dtv, vmax, true); })
+        l.move(v, dtv, vmax, true);  // vmax bounds every component: no pass to bound the move
+      else
+        l.move(v, dtv);
       l.evaluate();
-      v += (0.5 * dt) * l.force().cwiseProduct(inverse_mass_field);
+      next = kick_and_sum(v, l.force(), inverse_mass_field, 0.5 * dt);
+      summed = true;
     }
     r.iterations = it;
     if (!std::isfinite(l.max_force())) {

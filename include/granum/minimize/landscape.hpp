@@ -29,6 +29,7 @@
 #include <functional>
 #include <limits>
 #include <numeric>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -89,6 +90,24 @@ double max_norm(const field<D>& a) {
     largest = std::max(largest, squared);
   }
   return std::sqrt(largest);
+}
+
+/// max_k |a_k| over particles and |a|₂, in one pass.
+template <int D>
+std::pair<double, double> max_and_norm(const field<D>& a) {
+  const double* __restrict v = a.data();
+  const std::size_t n = std::size_t(a.cols());
+  double largest = 0, sum = 0;
+#if GRANUM_PAIR_SIMD
+#pragma omp simd reduction(max : largest) reduction(+ : sum)
+#endif
+  for (std::size_t k = 0; k < n; ++k) {
+    double squared = 0;
+    for (int c = 0; c < D; ++c) squared += v[k * D + c] * v[k * D + c];
+    largest = std::max(largest, squared);
+    sum += squared;
+  }
+  return {std::sqrt(largest), std::sqrt(sum)};
 }
 
 /// What every particle landscape keeps and answers: the last evaluation and the one before the
@@ -180,6 +199,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
         reordering_(sys.reordering()) {
     sys_.set_reordering(false);
     sys_.update_neighbors(p_);
+    measure_drift();
   }
   ~landscape() { sys_.set_reordering(reordering_); }
 
@@ -345,11 +365,27 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
 
   /// x += alpha s, then updates the neighbour search.
   void move(const field_type& s, double alpha) {
-    double* __restrict x = p_.positions().data()->data();
-    const double* __restrict step = s.data();
-    const std::size_t components = size() * std::size_t(dimension);
-    for (std::size_t m = 0; m < components; ++m) x[m] += alpha * step[m];
-    sys_.update_neighbors(p_);
+    if constexpr (tracks_drift) {
+      move(s, alpha, detail::max_norm(s), false);
+    } else {
+      add(s, alpha);
+      sys_.update_neighbors(p_);
+    }
+  }
+  /// move(s, alpha) where the caller knows a bound on s: `largest` is max_k |s_k| over the
+  /// particles, or (components) max over every component (then √D times it bounds |s_k|).
+  void move(const field_type& s, double alpha, double largest, bool components) {
+    add(s, alpha);
+    if constexpr (tracks_drift) {
+      drift_ += std::abs(alpha) * largest * (components ? std::sqrt(double(dimension)) : 1.0);
+      // the list holds while no particle can have moved its allowed distance since the build
+      // (the margin covers the rounding of the sums)
+      if (drift_ < 0.999 * allowed_) return;
+      sys_.update_neighbors(p_);
+      measure_drift();
+    } else {
+      sys_.update_neighbors(p_);
+    }
   }
 
   /// The largest contact stiffness κ (secant f/δ for laws without φ'') at the current positions.
@@ -411,14 +447,40 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
     st.virial = virial;
     st.max_relative_overlap = relative_overlap;
     st.mean_contact_force = contacts ? force_sum / double(contacts) : 0.0;
-    st.max_force = detail::max_norm(st.force);
-    st.force_norm = st.force.norm();
+    std::tie(st.max_force, st.force_norm) = detail::max_and_norm(st.force);
     st.energy_pending = false;
     ++evaluations_;
   }
 
+  /// Whether the search is a Verlet list whose build the landscape can follow: then a move calls
+  /// the list's check only once the particles' summed displacement bound reaches its allowed
+  /// distance (the check would find nothing before), which leaves every result unchanged.
+  static constexpr bool tracks_drift = requires(const System& s, const particles_type& q) {
+    s.search().max_displacement(q, s.boundary());
+    s.search().allowed_displacement(s.boundary());
+    s.search().built_size();
+  };
+
+  void add(const field_type& s, double alpha) {
+    double* __restrict x = p_.positions().data()->data();
+    const double* __restrict step = s.data();
+    const std::size_t components = size() * std::size_t(dimension);
+    for (std::size_t m = 0; m < components; ++m) x[m] += alpha * step[m];
+  }
+
+  /// The list's allowed distance and the particles' largest displacement since its build.
+  void measure_drift() {
+    if constexpr (tracks_drift) {
+      const auto& search = sys_.search();
+      allowed_ = search.allowed_displacement(sys_.boundary());
+      drift_ = search.built_size() == size() ? search.max_displacement(p_, sys_.boundary())
+                                             : std::numeric_limits<double>::infinity();
+    }
+  }
+
   System& sys_;
   particles_type& p_;
+  double drift_ = std::numeric_limits<double>::infinity(), allowed_ = 0;
   bool keep_curvature_;
   bool reordering_;
   bool track_energy_ = true;

@@ -229,6 +229,28 @@ class verlet_list {
     return beyond != 0;
   }
 
+  /// The largest distance a particle moved since the build (what moved_beyond compares).
+  template <class Particles, class Box>
+  double max_displacement(const Particles& p, const Box& box) const {
+    const auto& l = box.lengths();
+    vec<double, D> scale;
+    for (int a = 0; a < D; ++a) scale[a] = Box::drive_type::remaps_positions ? l[a] : 1.0;
+    const double* __restrict x = p.positions().data()->data();
+    const double* __restrict reference = reference_.data()->data();
+    const std::size_t n = std::min(p.size(), reference_.size());
+    double largest = 0;
+    GRANUM_PRAGMA(omp simd reduction(max : largest))
+    for (std::size_t i = 0; i < n; ++i) {
+      double d2 = 0;
+      for (int a = 0; a < D; ++a) {
+        const double dx = x[i * D + a] - reference[i * D + a] * scale[a];
+        d2 += dx * dx;
+      }
+      largest = std::max(largest, d2);
+    }
+    return std::sqrt(largest);
+  }
+
   /// Wraps positions into the box, optionally sorts particles along cells, and builds the list.
   template <class Particles, class Box>
   void rebuild(Particles& p, const Box& box) {
