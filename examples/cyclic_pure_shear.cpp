@@ -51,6 +51,7 @@ struct config {
               relaxation = "dynamics";
   double stiffness = 0, normal_damping = -1, tolerance = 1e-10;
   double skin = neighbor::verlet_list_options{}.skin_fraction;
+  static constexpr double static_skin_fraction = 0.05;  ///< --skin's default for static solvers
   std::size_t samples_per_cycle = 80, strain_steps_per_cycle = 80, vtk_every = 0,
               contacts_every = 0, checkpoint_every = 0;
   std::string restart, preconditioner = "block_jacobi", warm_start = "off";
@@ -155,7 +156,8 @@ config parse(int argc, char** argv) {
             "0.2938 in 2D; 3D: from t_c and restitution");
   cl.number("--skin", c.skin,
             "neighbour-list skin as a fraction of the largest radius (cost only: the forces are "
-            "the same to rounding)");
+            "the same to rounding)",
+            "0.25; 0.05 with a static solver, whose moves are small");
   cl.number("--background-damping", o.background_damping,
             "background friction [N s/m] on the velocity of --friction-frame");
   cl.choice("--drive", c.drive, {"affine", "images-only"},
@@ -248,6 +250,9 @@ config parse(int argc, char** argv) {
     if (!cl.given("--profile")) c.profile = preset.profile;
     if (!cl.given("--checkpoint-every")) c.checkpoint_every = preset.checkpoint_every;
   }
+  // a minimisation moves the particles little, so a thin skin holds for many strain steps and
+  // keeps fewer pairs in the list (measured: docs/minimize.md, "The list's skin for statics")
+  if (!cl.given("--skin") && c.solver != "verlet") c.skin = config::static_skin_fraction;
   c.flags = cl.values({"--restart"});
 
   if (!cl.given("--phi")) o.packing_fraction = c.dimension == 2 ? 0.85 : 0.68;
