@@ -772,9 +772,7 @@ class particle_system {
     constexpr int D = dimension;
     const auto& table = pairs();
     const std::size_t n = p.size();
-    const std::uint32_t* rows = table.row_offsets().data();
-    const std::size_t begin = rows[std::min(n, b * particle_block)];
-    const std::size_t end = rows[std::min(n, (b + 1) * particle_block)];
+    const auto [begin, end] = block_pairs(n, b);
     const std::uint32_t* first = table.first();
     const std::uint32_t* second = table.second();
 #if GRANUM_VECTOR_PAIRS
@@ -1045,9 +1043,7 @@ class particle_system {
     constexpr int D = dimension;
     const auto& table = pairs();
     const std::size_t n = p.size();
-    const std::uint32_t* rows = table.row_offsets().data();
-    const std::size_t begin = rows[std::min(n, b * particle_block)];
-    const std::size_t end = rows[std::min(n, (b + 1) * particle_block)];
+    const auto [begin, end] = block_pairs(n, b);
     const double* __restrict x = p.positions().data()->data();
     const S* __restrict radius = p.radii().data();
     const std::uint32_t* __restrict first = table.first();
@@ -1155,6 +1151,12 @@ class particle_system {
   }
 #endif
 
+  /// The pairs [begin, end) of the table whose first particle is in block b (n particles).
+  std::pair<std::size_t, std::size_t> block_pairs(std::size_t n, std::size_t b) const noexcept {
+    const std::uint32_t* rows = pairs().row_offsets().data();
+    return {rows[std::min(n, b * particle_block)], rows[std::min(n, (b + 1) * particle_block)]};
+  }
+
   /// Partitions of pass 1 for `blocks` blocks: options().force_partitions, at most one per block.
   std::size_t partition_count(std::size_t blocks) const noexcept {
     return std::max<std::size_t>(1, std::min<std::size_t>(options_.force_partitions, blocks));
@@ -1162,11 +1164,11 @@ class particle_system {
 
   /// The most pairs any particle block of the table (built for n particles) owns.
   std::size_t largest_block_pairs(std::size_t n) const {
-    const std::uint32_t* rows = pairs().row_offsets().data();
     std::size_t largest = 0;
-    for (std::size_t b = 0; b < detail::block_count(n, particle_block); ++b)
-      largest = std::max<std::size_t>(largest, rows[std::min(n, (b + 1) * particle_block)] -
-                                                   rows[std::min(n, b * particle_block)]);
+    for (std::size_t b = 0; b < detail::block_count(n, particle_block); ++b) {
+      const auto [begin, end] = block_pairs(n, b);
+      largest = std::max(largest, end - begin);
+    }
     return largest;
   }
 

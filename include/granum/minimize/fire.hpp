@@ -118,27 +118,9 @@ struct fire_sums {
   double power = 0, forces = 0, velocities = 0;
 };
 
-/// F·v, |F|² and |v|² in one pass.
-template <int D>
-fire_sums fire_sums_of(const field<D>& f, const field<D>& v) {
-  const double* __restrict fp = f.data();
-  const double* __restrict vp = v.data();
-  const std::size_t m = std::size_t(f.size());
-  double power = 0, forces = 0, velocities = 0;
-#if GRANUM_PAIR_SIMD
-#pragma omp simd reduction(+ : power, forces, velocities)
-#endif
-  for (std::size_t k = 0; k < m; ++k) {
-    power += fp[k] * vp[k];
-    forces += fp[k] * fp[k];
-    velocities += vp[k] * vp[k];
-  }
-  return {power, forces, velocities};
-}
-
-/// v += h F ⊙ w (w: 1/m in every component), then fire_sums_of(F, v), in one pass: the second
-/// half-kick of an iteration and the next one's test.
-template <int D>
+/// With Kick, v += h F ⊙ w first (w: 1/m in every component: the second half-kick of an
+/// iteration); then F·v, |F|² and |v|², in the same pass (the next iteration's test).
+template <bool Kick, int D>
 fire_sums kick_and_sum(field<D>& v, const field<D>& f, const field<D>& w, double h) {
   double* __restrict vp = v.data();
   const double* __restrict fp = f.data();
@@ -149,8 +131,11 @@ fire_sums kick_and_sum(field<D>& v, const field<D>& f, const field<D>& w, double
 #pragma omp simd reduction(+ : power, forces, velocities)
 #endif
   for (std::size_t k = 0; k < m; ++k) {
-    const double vk = vp[k] + h * (fp[k] * wp[k]);
-    vp[k] = vk;
+    double vk = vp[k];
+    if constexpr (Kick) {
+      vk += h * (fp[k] * wp[k]);
+      vp[k] = vk;
+    }
     power += fp[k] * vk;
     forces += fp[k] * fp[k];
     velocities += vk * vk;
@@ -219,7 +204,7 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
   bool summed = false;
   for (std::size_t it = 1; it <= c.max_iterations; ++it) {
     const field<D>& f = l.force();
-    const fire_sums sums = summed ? next : fire_sums_of(f, v);
+    const fire_sums sums = summed ? next : kick_and_sum<false>(v, f, inverse_mass_field, 0.0);
     summed = false;
     const double power = sums.power;
     bool mix = false;
@@ -269,7 +254,7 @@ minimize_result run_fire(const fire_parameters& par, Landscape& l, const converg
       else
         l.move(v, dtv);
       l.evaluate();
-      next = kick_and_sum(v, l.force(), inverse_mass_field, 0.5 * dt);
+      next = kick_and_sum<true>(v, l.force(), inverse_mass_field, 0.5 * dt);
       summed = true;
     }
     r.iterations = it;
