@@ -67,6 +67,7 @@
 #include "granum/core/error.hpp"
 #include "granum/core/particles.hpp"
 #include "granum/damping/background_friction.hpp"
+#include "granum/detail/compensated_sum.hpp"
 #include "granum/detail/parallel.hpp"
 #include "granum/detail/vectorise.hpp"
 #include "granum/neighbor/image_shift.hpp"
@@ -1027,14 +1028,6 @@ class particle_system {
     std::vector<double> force, energy;
   };
 
-  /// sum + e with Neumaier's compensation: the lost low-order part goes to `compensation`.
-  GRANUM_ALWAYS_INLINE static void add_compensated(double& sum, double& compensation,
-                                                   double e) noexcept {
-    const double t = sum + e;
-    compensation += std::abs(sum) >= std::abs(e) ? (sum - t) + e : (e - t) + sum;
-    sum = t;
-  }
-
   /// The statics' pair pass on block b (Forces: f n scattered into `force`; Energy: φ summed).
   template <bool Forces, bool Energy>
   void static_pair_pass(const particles_type& p, std::size_t b, double* __restrict force,
@@ -1087,7 +1080,7 @@ class particle_system {
         for (int a = 0; a < D; ++a) force_i[a] += fk[a];
         for (int a = 0; a < D; ++a) force_j[a] -= fk[a];
       }
-      if constexpr (Energy) add_compensated(energy, compensation, pair_energy[k - begin]);
+      if constexpr (Energy) detail::add_compensated(energy, compensation, pair_energy[k - begin]);
     }
     sums = {energy, compensation, force_sum, virial, relative, std::size_t(touching)};
   }
@@ -1139,7 +1132,7 @@ class particle_system {
     double compensation = 0;
     for (const static_block& s : static_blocks_) {
       if constexpr (Energy) {
-        add_compensated(out.energy, compensation, s.energy);
+        detail::add_compensated(out.energy, compensation, s.energy);
         compensation += s.compensation;
       }
       out.force_sum += s.force_sum;

@@ -38,6 +38,7 @@
 #include "granum/contact/normal_contact.hpp"
 #include "granum/core/contact_geometry.hpp"
 #include "granum/core/vector.hpp"
+#include "granum/detail/compensated_sum.hpp"
 #include "granum/detail/vectorise.hpp"
 #include "granum/neighbor/image_shift.hpp"
 
@@ -56,6 +57,11 @@ struct contact_curvature {
   double stiffness;       ///< κ = φ''(δ)
   double force;           ///< f = φ'(δ)
   double tension;         ///< f/d
+  /// K_c = κ n nᵀ − (f/d)(I − n nᵀ), the contact's block of the Hessian.
+  mat<double, D> block() const {
+    return (stiffness + tension) * (normal * normal.transpose()) -
+           tension * mat<double, D>::Identity();
+  }
 };
 
 /// Forces, energy and contact statistics at one configuration.
@@ -75,23 +81,6 @@ struct landscape_state {
 };
 
 namespace detail {
-/// max_k |a_k| over particles, as a max-reduction the compiler vectorises (exact in any order).
-template <int D>
-double max_norm(const field<D>& a) {
-  const double* __restrict v = a.data();
-  const std::size_t n = std::size_t(a.cols());
-  double largest = 0;
-#if GRANUM_PAIR_SIMD
-#pragma omp simd reduction(max : largest)
-#endif
-  for (std::size_t k = 0; k < n; ++k) {
-    double squared = 0;
-    for (int c = 0; c < D; ++c) squared += v[k * D + c] * v[k * D + c];
-    largest = std::max(largest, squared);
-  }
-  return std::sqrt(largest);
-}
-
 /// max_k |a_k| over particles and |a|₂, in one pass.
 template <int D>
 std::pair<double, double> max_and_norm(const field<D>& a) {
@@ -108,6 +97,12 @@ std::pair<double, double> max_and_norm(const field<D>& a) {
     sum += squared;
   }
   return {std::sqrt(largest), std::sqrt(sum)};
+}
+
+/// max_k |a_k| over particles (a max-reduction the compiler vectorises: exact in any order).
+template <int D>
+double max_norm(const field<D>& a) {
+  return max_and_norm(a).first;
 }
 
 /// What every particle landscape keeps and answers: the last evaluation and the one before the
@@ -266,7 +261,8 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
       ++contacts;
       if constexpr (has_energy) {
         // Neumaier's compensated sum: energy changes near convergence are ~1e-16 E
-        if (sum_energy) add_compensated(energy, compensation, double(law.energy(c)));
+        if (sum_energy)
+          granum::detail::add_compensated(energy, compensation, double(law.energy(c)));
       }
       if constexpr (has_hessian) {
         if (keep) {
@@ -295,7 +291,8 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   void evaluate_vectorised() requires kernel_statics {
     auto& st = state_[active_];
     st.force.resize(dimension, Eigen::Index(size()));
-    const auto sums = sys_.template static_forces < has_energy && Energy > (p_, st.force.data());
+    constexpr bool with_energy = has_energy && Energy;
+    const auto sums = sys_.template static_forces<with_energy>(p_, st.force.data());
     finish_evaluation(st, sums.energy, sums.contacts, sums.force_sum, sums.virial,
                       sums.relative_overlap);
     st.energy_pending = has_energy && !Energy;
@@ -314,18 +311,10 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
       for_each_touching([&](std::uint32_t, std::uint32_t,
                             const contact_geometry<double, dimension>&,
                             const contact::normal_contact<scalar_type>& c) {
-        add_compensated(energy, compensation, double(sys_.law().energy(c)));
+        granum::detail::add_compensated(energy, compensation, double(sys_.law().energy(c)));
       });
       return energy + compensation;
     }
-  }
-
-  /// sum + e with Neumaier's compensation: the lost low-order part goes to `compensation`.
-  GRANUM_ALWAYS_INLINE static void add_compensated(double& sum, double& compensation,
-                                                   double e) noexcept {
-    const double t = sum + e;
-    compensation += std::abs(sum) >= std::abs(e) ? (sum - t) + e : (e - t) + sum;
-    sum = t;
   }
 
   /// out = H v at the configuration of the last evaluation (needs keep_curvature).
@@ -347,9 +336,7 @@ class landscape : public detail::landscape_base<landscape<System>, System::dimen
   void diagonal_blocks(std::vector<mat<double, dimension>>& blocks) const requires has_hessian {
     blocks.assign(size(), mat<double, dimension>::Zero());
     for (const auto& c : state().curvature) {
-      const mat<double, dimension> nn = c.normal * c.normal.transpose();
-      const mat<double, dimension> k =
-          (c.stiffness + c.tension) * nn - c.tension * mat<double, dimension>::Identity();
+      const mat<double, dimension> k = c.block();
       blocks[c.i] += k;
       blocks[c.j] += k;
     }

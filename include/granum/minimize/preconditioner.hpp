@@ -65,6 +65,24 @@ concept BlockDiagonalLandscape = requires(const L& l,
   l.diagonal_blocks(blocks);
 };
 
+namespace detail {
+/// λ̄: the mean, over the blocks whose largest eigenvalue is positive (particles with contacts),
+/// of that eigenvalue; 1 when there is none.
+template <int D>
+double mean_largest_eigenvalue(const std::vector<vec<double, D>>& values) {
+  double sum = 0;
+  std::size_t counted = 0;
+  for (const auto& v : values) {
+    const double top = v.maxCoeff();
+    if (top > 0) {
+      sum += top;
+      ++counted;
+    }
+  }
+  return counted ? sum / double(counted) : 1.0;
+}
+}  // namespace detail
+
 template <int D>
 class block_jacobi_preconditioner {
  public:
@@ -111,20 +129,13 @@ class block_jacobi_preconditioner {
     const std::size_t n = raw_.size();
     values_.resize(n);
     vectors_.resize(n);
-    double sum = 0;
-    std::size_t counted = 0;
     Eigen::SelfAdjointEigenSolver<block_type> es;
     for (std::size_t k = 0; k < n; ++k) {
       es.computeDirect(raw_[k]);
       values_[k] = es.eigenvalues();
       vectors_[k] = es.eigenvectors();
-      const double top = values_[k].maxCoeff();
-      if (top > 0) {
-        sum += top;
-        ++counted;
-      }
     }
-    scale_ = counted ? sum / double(counted) : 1.0;
+    scale_ = detail::mean_largest_eigenvalue<D>(values_);
     const double floor = floor_fraction_;
     inverse_.resize(n);
     block_.resize(n);
@@ -181,35 +192,18 @@ class cholesky_preconditioner {
   void rebuild(const L& l) {
     const auto& contacts = l.curvature();
     const std::size_t n = l.size();
-    // λ̄ as block-Jacobi takes it, from the diagonal blocks
+    // one pass over the contacts: the lower triangle of H, and its diagonal blocks for λ̄ (as
+    // block-Jacobi takes it)
     std::vector<mat<double, D>> blocks(n, mat<double, D>::Zero());
-    for (const auto& c : contacts) {
-      const mat<double, D> k = (c.stiffness + c.tension) * (c.normal * c.normal.transpose()) -
-                               c.tension * mat<double, D>::Identity();
-      blocks[c.i] += k;
-      blocks[c.j] += k;
-    }
-    double sum = 0;
-    std::size_t counted = 0;
-    Eigen::SelfAdjointEigenSolver<mat<double, D>> es;
-    for (const auto& b : blocks) {
-      es.computeDirect(b);
-      const double top = es.eigenvalues().maxCoeff();
-      if (top > 0) {
-        sum += top;
-        ++counted;
-      }
-    }
-    const double scale = counted ? sum / double(counted) : 1.0;
-    // the lower triangle of H, then the diagonal shift
     triplets_.clear();
     triplets_.reserve(contacts.size() * (D * D + D * (D + 1)) + D * n);
     bool same_pattern = pattern_.size() == 2 * contacts.size();
-    std::size_t at = 0;
     if (!same_pattern) pattern_.resize(2 * contacts.size());
+    std::size_t at = 0;
     for (const auto& c : contacts) {
-      const mat<double, D> k = (c.stiffness + c.tension) * (c.normal * c.normal.transpose()) -
-                               c.tension * mat<double, D>::Identity();
+      const mat<double, D> k = c.block();
+      blocks[c.i] += k;
+      blocks[c.j] += k;
       const Eigen::Index i = Eigen::Index(D * c.i), j = Eigen::Index(D * c.j);
       for (int a = 0; a < D; ++a)
         for (int b = 0; b <= a; ++b) {
@@ -219,13 +213,18 @@ class cholesky_preconditioner {
       const Eigen::Index hi = std::max(i, j), lo = std::min(i, j);
       for (int a = 0; a < D; ++a)
         for (int b = 0; b < D; ++b) triplets_.emplace_back(hi + a, lo + b, -k(a, b));
-      if (same_pattern) {
-        same_pattern = pattern_[at] == c.i && pattern_[at + 1] == c.j;
-      }
+      same_pattern = same_pattern && pattern_[at] == c.i && pattern_[at + 1] == c.j;
       pattern_[at] = c.i;
       pattern_[at + 1] = c.j;
       at += 2;
     }
+    std::vector<vec<double, D>> values(n);
+    Eigen::SelfAdjointEigenSolver<mat<double, D>> es;
+    for (std::size_t k = 0; k < n; ++k) {
+      es.computeDirect(blocks[k]);
+      values[k] = es.eigenvalues();
+    }
+    const double scale = detail::mean_largest_eigenvalue<D>(values);
     const Eigen::Index rows = Eigen::Index(D * n);
     for (Eigen::Index r = 0; r < rows; ++r) triplets_.emplace_back(r, r, 0.0);
     matrix_.resize(rows, rows);
