@@ -7,6 +7,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <map>
+#include <random>
 #include <set>
 #include <string>
 #include <utility>
@@ -79,18 +80,26 @@ std::vector<std::int64_t> non_rattlers(System& sys, particles<double, D>& p) {
   return out;
 }
 
-/// max over the given ids of |(x_a − x_b) − mean(x_a − x_b)| (minimum image), the mean
-/// translation removed.
+/// mean over the given ids of x_a − x_b (minimum image in `box`, the box both are in).
+template <int D, class Box>
+vec<double, D> mean_displacement(const std::map<std::int64_t, vec<double, D>>& a,
+                                 const std::map<std::int64_t, vec<double, D>>& b,
+                                 const std::vector<std::int64_t>& ids, const Box& box) {
+  vec<double, D> mean = vec<double, D>::Zero();
+  for (auto id : ids) mean += box.minimum_image((a.at(id) - b.at(id)).eval()) / double(ids.size());
+  return mean;
+}
+
+/// max over the given ids of |(x_a − x_b) − mean(x_a − x_b)| (minimum image in `box`, the box
+/// both are in), the mean translation removed.
 template <int D, class Box>
 double max_relative_displacement(const std::map<std::int64_t, vec<double, D>>& a,
                                  const std::map<std::int64_t, vec<double, D>>& b,
                                  const std::vector<std::int64_t>& ids, const Box& box) {
-  vec<double, D> mean = vec<double, D>::Zero();
-  std::vector<vec<double, D>> d;
-  for (auto id : ids) d.push_back(box.minimum_image((a.at(id) - b.at(id)).eval()));
-  for (const auto& v : d) mean += v / double(d.size());
+  const vec<double, D> mean = mean_displacement<D>(a, b, ids, box);
   double worst = 0;
-  for (const auto& v : d) worst = std::max(worst, (v - mean).norm());
+  for (auto id : ids)
+    worst = std::max(worst, (box.minimum_image((a.at(id) - b.at(id)).eval()) - mean).norm());
   return worst;
 }
 
@@ -259,10 +268,10 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
     std::vector<std::size_t> contacts;  // firm ones between non-rattlers (firm_contacts)
     std::vector<std::map<std::int64_t, vec<double, D>>> positions;
     std::vector<double> mean_force;
+    std::vector<vec<double, D>> lengths;  // the box of each step
     std::vector<std::vector<std::int64_t>> non_rattlers;
     std::size_t iterations = 0;
   };
-  auto box = make_shear_system<D>(s.lengths, 4e-6);
   auto go = [&](bool warm) {
     auto p = s.p;
     auto sys = make_shear_system<D>(s.lengths, 4e-6);
@@ -279,6 +288,7 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
           out.contacts.push_back(firm_contacts(sy, q, out.non_rattlers.back()));
           out.positions.push_back(by_id(q));
           out.mean_force.push_back(info.relaxation->mean_contact_force);
+          out.lengths.push_back(sy.boundary().lengths());
           if (info.step > 1) out.iterations += info.relaxation->iterations;
         });
     REQUIRE(result.status == run_status::completed);
@@ -294,8 +304,12 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
     REQUIRE(warm.contacts[k] == cold.contacts[k]);
     CHECK(warm.energy[k] == doctest::Approx(cold.energy[k]).epsilon(1e-12));
     // the same non-rattler positions, as in the test above (a rattler that slid off its last
-    // contact in step 1 is a zero mode: the warm start carries its slide on, at no energy)
+    // contact in step 1 is a zero mode: the warm start carries its slide on, at no energy),
+    // compared in the box of step k (the preconditioned steps move the packing along its
+    // translation zero mode, by up to 1e-5 m here, so a particle near the edge may lie across
+    // it in one run and not in the other)
     const double bound = 1e3 * 1e-12 * cold.mean_force[k] / testing::stiffness;
+    const auto box = testing::periodic_system<D>(cold.lengths[k]);
     CHECK(max_relative_displacement<D>(warm.positions[k], cold.positions[k], cold.non_rattlers[k],
                                        box.boundary()) <= bound);
   }
@@ -386,6 +400,49 @@ TEST_CASE("elastic steps: warm-started and cold quasi-static steps agree, 2D and
   // FIRE's linear convergence gains from the closer start
   const auto [cold, warm] = check_warm_start<2>(gm::make_minimizer("fire"), 200, 0.86, 113);
   CHECK(warm < cold);
+}
+
+TEST_CASE("warm start: the last step's non-affine displacement extrapolated, without its mean") {
+  // a hand-made "relaxation": every particle moved by a common translation t plus its own w_k;
+  // the next step starts from its affine map plus ratio·(w_k − mean w), ratio = e₂·e₁/e₁·e₁ of
+  // the logarithmic strain increments
+  constexpr int D = 2;
+  auto s = testing::random_disks<D>(60, 0.8, 157);
+  auto sys = make_shear_system<D>(s.lengths, 1e-3);
+  auto p = s.p;
+  sys.prepare(p);
+  granum::detail::warm_start_state<D> warm;
+  const vec<double, D> l0 = sys.boundary().lengths();
+  sys.advance_to(0.3, p);
+  warm.start_step(sys, p, l0);  // the first step starts cold: nothing added
+  const vec<double, D> l1 = sys.boundary().lengths();
+  std::mt19937_64 rng(159);
+  std::uniform_real_distribution<double> u(-1e-5, 1e-5);
+  const vec<double, D> t(3e-4, -2e-4);
+  std::map<std::int64_t, vec<double, D>> w;
+  vec<double, D> mean = vec<double, D>::Zero();
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    const vec<double, D> wk(u(rng), u(rng));
+    w[p.ids()[k]] = wk;
+    mean += wk / double(p.size());
+    p.positions()[k] = sys.boundary().wrap((p.positions()[k] + t + wk).eval());
+  }
+  sys.update_neighbors(p);
+  warm.end_step(sys, p);
+  sys.advance_to(1.0, p);
+  const auto affine = by_id(p);  // the map of the relaxed positions, before the warm start
+  const vec<double, D> l2 = sys.boundary().lengths();
+  vec<double, D> e1, e2;
+  for (int a = 0; a < D; ++a) e1[a] = std::log(l1[a] / l0[a]), e2[a] = std::log(l2[a] / l1[a]);
+  const double ratio = e2.dot(e1) / e1.squaredNorm();
+  REQUIRE(ratio > 2);  // the second strain increment is the larger
+  warm.start_step(sys, p, l1);
+  double worst = 0;
+  for (const auto& [id, x] : by_id(p)) {
+    const vec<double, D> moved = sys.boundary().minimum_image((x - affine.at(id)).eval());
+    worst = std::max(worst, (moved - ratio * (w.at(id) - mean)).norm());
+  }
+  CHECK(worst <= 1e-15);
 }
 
 TEST_CASE("fire-newton: the trust region's minimum of a jittered packing, 2D and 3D") {
