@@ -48,7 +48,7 @@ struct config {
   std::size_t steps_per_cycle = 0;  // 0: from the inertial number
   double inertial_number = 1e-3, dt = 0;
   std::string input, output = "run", solver = "verlet", precision = "double", sizes = "uniform",
-                     relaxation = "dynamics";
+              relaxation = "dynamics";
   double stiffness = 0, normal_damping = -1, tolerance = 1e-10;
   /// the list's skin over the largest radius: thinner than the library's 0.25, since the slow
   /// shear and the minimisations move the particles little (README, "--skin")
@@ -61,7 +61,7 @@ struct config {
   double friction = -1, tangential_stiffness_ratio = 2.0 / 7.0, tangential_damping_ratio = 1.0;
   std::string drive = "affine", friction_frame = "affine", dashpot = "full";
   std::string third_axis = "fixed";  // 3D pure shear: L_z fixed, or sharing L_y's compensation
-  io::parameter_list flags;          // every flag's value but --restart's, for the checkpoint
+  io::parameter_list flags;  // every flag's value but --restart's, for the checkpoint
   io::parameter_list flag_defaults;  // flags_keeping_older_runs at their defaults: one that
                                      // a checkpoint lacks resumes at its default
   bool moduli = false, quiet = false, untracked = false, no_plots = false, seed_study = false;
@@ -85,27 +85,21 @@ struct seed_study_preset {
                                   ", --checkpoint-every ", checkpoint_every);
   }
   io::json description() const {
-    return {{"particles", particles}, {"cycles", cycles},
-            {"amplitude", amplitude}, {"inertial_number", inertial_number},
-            {"profile", profile},     {"checkpoint_every", checkpoint_every}};
+    return {{"particles", particles},   {"cycles", cycles},
+            {"amplitude", amplitude},   {"inertial_number", inertial_number},
+            {"profile", profile},       {"checkpoint_every", checkpoint_every}};
   }
 };
 /// Flags added after checkpoints existed whose defaults keep the older behaviour: frictionless,
 /// L_z fixed in 3D (plane strain), no preset, the preparation's compression rate.
 /// (--fire-masses: only where no FIRE minimisation runs; parse() says where it does.)
 constexpr std::array<std::string_view, 7> flags_keeping_older_runs = {
-    "--seed-study",
-    "--friction",
-    "--tangential-stiffness-ratio",
-    "--tangential-damping-ratio",
-    "--third-axis",
-    "--compression-inertial-number",
-    "--fire-masses"};
+    "--seed-study", "--friction", "--tangential-stiffness-ratio", "--tangential-damping-ratio",
+    "--third-axis", "--compression-inertial-number", "--fire-masses"};
 
 /// The static solver of --solver, with --preconditioner and --fire-masses applied.
 minimize::any_minimizer static_solver(const config& c) {
-  auto solver =
-      minimize::make_minimizer(c.solver, minimize::preconditioner_named(c.preconditioner));
+  auto solver = minimize::make_minimizer(c.solver, minimize::preconditioner_named(c.preconditioner));
   if (c.fire_masses != "solver")
     minimize::set_fire_masses(solver, minimize::fire_masses_named(c.fire_masses));
   return solver;
@@ -113,7 +107,7 @@ minimize::any_minimizer static_solver(const config& c) {
 
 /// The flags whose values the preset sets; one given beside it is recorded as an override.
 constexpr std::array<const char*, 7> seed_study_flags = {
-    "--particles",       "--cycles",  "--amplitude",       "--inertial-number",
+    "--particles", "--cycles",  "--amplitude",       "--inertial-number",
     "--steps-per-cycle", "--profile", "--checkpoint-every"};
 
 config parse(int argc, char** argv) {
@@ -189,10 +183,10 @@ config parse(int argc, char** argv) {
   cl.integer("--samples-per-cycle", c.samples_per_cycle, "trace rows per cycle", 1, many);
   cl.integer("--vtk-every", c.vtk_every, "a VTK snapshot every this many samples (0: none)", 0,
              many);
-  cl.choice(
-      "--solver", c.solver,
-      {"verlet", "fire", "fire2", "cg", "trust-region", "fire-newton", "gradient-descent", "lbfgs"},
-      "verlet (dynamics) or a static solver (athermal quasi-static steps)");
+  cl.choice("--solver", c.solver,
+            {"verlet", "fire", "fire2", "cg", "trust-region", "fire-newton", "gradient-descent",
+             "lbfgs"},
+            "verlet (dynamics) or a static solver (athermal quasi-static steps)");
   cl.choice("--preconditioner", c.preconditioner, {"none", "block_jacobi", "cholesky"},
             "static solvers with Newton steps: preconditioner of the inner CG");
   cl.choice("--warm-start", c.warm_start, {"on", "off"},
@@ -210,7 +204,8 @@ config parse(int argc, char** argv) {
             "history, particles that turn; one thread, double; dynamics, or quasi-static "
             "steps with --solver fire2)",
             "none: frictionless");
-  cl.number("--tangential-stiffness-ratio", c.tangential_stiffness_ratio, "--friction: k_t / k_n");
+  cl.number("--tangential-stiffness-ratio", c.tangential_stiffness_ratio,
+            "--friction: k_t / k_n");
   cl.number("--tangential-damping-ratio", c.tangential_damping_ratio,
             "--friction: gamma_t / gamma_n");
   cl.flag("--moduli", c.moduli, "write moduli.json: the athermal moduli B and G of the packing");
@@ -224,12 +219,10 @@ config parse(int argc, char** argv) {
              0, many);
   cl.integer("--checkpoint-every", c.checkpoint_every,
              "write OUTPUT/checkpoint.bin atomically every this many steps (statics: strain steps; "
-             "0: only on SIGINT/SIGTERM, which write one and stop)",
-             0, many * many);
+             "0: only on SIGINT/SIGTERM, which write one and stop)", 0, many * many);
   cl.text("--restart", c.restart,
           "resume from this checkpoint, the outputs cut back to it; flags as the run's but "
-          "--threads, --quiet, --no-plots, --checkpoint-every, --cycles",
-          "none");
+          "--threads, --quiet, --no-plots, --checkpoint-every, --cycles", "none");
   const seed_study_preset preset;
   cl.flag("--seed-study", c.seed_study,
           "the seed's full-size study, the setting closest to its figure 3 (docs/fidelity.md): " +
@@ -296,8 +289,7 @@ config parse(int argc, char** argv) {
       {c.frictional() && c.warm_start == "on",
        "--friction starts each strain step cold: drop --warm-start on (a warm start moves the "
        "particles outside the step's held history)"},
-      {c.frictional() && c.precision == "float",
-       "--friction runs in double: drop --precision float"},
+      {c.frictional() && c.precision == "float", "--friction runs in double: drop --precision float"},
       {c.frictional() && cl.given("--threads") && o.threads > 1, "--friction runs on one thread"},
       {c.frictional() && c.moduli, "--moduli is of the frictionless packing: drop --friction"},
       {!(c.tangential_stiffness_ratio > 0), "--tangential-stiffness-ratio must be positive"},
@@ -359,8 +351,8 @@ struct cost_estimate {
       return {{"steps", steps},
               {"particle_steps", particle_steps},
               {"method", granum::detail::concat("not timed: the run is ", steps,
-                                                " minimisations, and timing one would add about 1/",
-                                                steps, " of its cost")}};
+                                        " minimisations, and timing one would add about 1/",
+                                        steps, " of its cost")}};
     io::json j = {{"steps", steps},
                   {"particle_steps", particle_steps},
                   {"seconds", seconds()},
@@ -470,10 +462,10 @@ int run(const config& c) {
 
   std::optional<io::checkpoint> saved;  // a restart's, its flags checked before anything is written
   if (!c.restart.empty())
-    saved =
-        load_for_restart(c.restart, c.flags,
-                         {"--threads", "--quiet", "--no-plots", "--checkpoint-every", "--cycles"},
-                         "flag", c.flag_defaults, {"--input", "--output"});
+    saved = load_for_restart(
+        c.restart, c.flags,
+        {"--threads", "--quiet", "--no-plots", "--checkpoint-every", "--cycles"}, "flag",
+        c.flag_defaults, {"--input", "--output"});
 
   // 1. the packing (a restart: the particles come with the system's state below); a frictional
   // run's particles turn
@@ -511,8 +503,8 @@ int run(const config& c) {
     summary["packing"]["source"] = c.input;
   } else {
     if (c.seed_study)
-      std::cerr << "seed study: " << o.particles << " disks, " << c.cycles
-                << " cycles, g = " << c.amplitude << ", I = " << c.inertial_number
+      std::cerr << "seed study: " << o.particles << " disks, " << c.cycles << " cycles, g = "
+                << c.amplitude << ", I = " << c.inertial_number
                 << " (docs/fidelity.md); the cost estimate follows the preparation\n";
     if (!c.quiet)
       std::cerr << "preparing " << o.particles << " particles at φ = " << o.packing_fraction
@@ -525,8 +517,7 @@ int run(const config& c) {
   }
   const auto profile = boundary::stretch_profile_named(c.profile);
   // γ = ε_yy − ε_xx = 2 ln λ with L_z fixed (and in 2D), 1.5 ln λ when L_z shares the compensation
-  const auto third =
-      c.third_axis == "shares" ? boundary::third_axis::shares : boundary::third_axis::fixed;
+  const auto third = c.third_axis == "shares" ? boundary::third_axis::shares : boundary::third_axis::fixed;
   const double gamma_factor = third == boundary::third_axis::shares ? 0.75 : 1.0;
   if (!saved) {
     const double m = o.density * ball_volume<D>(double(p.min_radius()));
@@ -537,11 +528,10 @@ int run(const config& c) {
     mean_diameter = 2.0 * p.mean_radius();
     p0 = packing_pressure(law, lengths, p);
     if (steps_per_cycle == 0) {
-      steps_per_cycle =
-          steps_per_cycle_for(cycle_time_for_inertial_number(
-                                  gamma_factor * boundary::peak_rate_factor(profile, c.amplitude),
-                                  mean_diameter, p0, o.density, c.inertial_number),
-                              dt, c.samples_per_cycle);
+      steps_per_cycle = steps_per_cycle_for(
+          cycle_time_for_inertial_number(gamma_factor * boundary::peak_rate_factor(profile, c.amplitude),
+                                         mean_diameter, p0, o.density, c.inertial_number),
+          dt, c.samples_per_cycle);
     }
   }
   // statics: the protocol's time is a parameter of the box path (one unit per strain step)
@@ -556,9 +546,9 @@ int run(const config& c) {
     const dashpot_velocity contacts =
         c.dashpot == "peculiar" ? dashpot_velocity::peculiar : dashpot_velocity::full;
     if constexpr (Frictional) {
-      const contact::linear_coulomb_friction<S> tangential(S(c.tangential_stiffness_ratio * k),
-                                                           S(c.tangential_damping_ratio * gamma_n),
-                                                           S(c.friction));
+      const contact::linear_coulomb_friction<S> tangential(
+          S(c.tangential_stiffness_ratio * k), S(c.tangential_damping_ratio * gamma_n),
+          S(c.friction));
       return granum::frictional_system(law, tangential, box, list, background,
                                        boundary::no_body_force{}, {}, contacts);
     } else {
@@ -603,13 +593,13 @@ int run(const config& c) {
   output_directory out = saved ? output_directory(c.output, load_output_lengths(*saved, c.output))
                                : output_directory(c.output);
   if constexpr (!Frictional) {
-    if (c.moduli && !saved) {  // moduli.json: B and G (SPEC §3) at the packing's energy minimum
-      const auto m = minimize::relaxed_moduli(contact::linear_spring_dashpot<double>{k, 0.0},
-                                              lengths, p, convergence::relative(c.tolerance));
-      io::moduli_json(m).save(c.output + "/moduli.json");
-      if (!c.quiet)
-        std::cerr << "moduli: B = " << m.bulk_modulus_B << ", G = " << m.shear_modulus_G << '\n';
-    }
+  if (c.moduli && !saved) {  // moduli.json: B and G (SPEC §3) at the packing's energy minimum
+    const auto m = minimize::relaxed_moduli(contact::linear_spring_dashpot<double>{k, 0.0}, lengths,
+                                            p, convergence::relative(c.tolerance));
+    io::moduli_json(m).save(c.output + "/moduli.json");
+    if (!c.quiet)
+      std::cerr << "moduli: B = " << m.bulk_modulus_B << ", G = " << m.shear_modulus_G << '\n';
+  }
   }
   if (!saved) io::write_packing(c.output + "/packing_initial.csv", p, sys.boundary());
 
@@ -636,9 +626,10 @@ int run(const config& c) {
         if (earlier_known) {
           const double piece =
               std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count();
-          j["elapsed"] = {{"shear_wall_seconds", earlier_wall + piece},
-                          {"shear_cpu_seconds",
-                           earlier_cpu + double(std::clock() - cpu_start) / CLOCKS_PER_SEC}};
+          j["elapsed"] = {
+              {"shear_wall_seconds", earlier_wall + piece},
+              {"shear_cpu_seconds",
+               earlier_cpu + double(std::clock() - cpu_start) / CLOCKS_PER_SEC}};
         }
         cp.put_text("run.program", j.dump());
         save_accumulated(cp, trace, balance, vtk);
@@ -730,10 +721,10 @@ int run(const config& c) {
         {"steps", result.steps - std::min(result.steps, first_step)},
         {"shear_wall_time_seconds", shear_wall},
         {"shear_cpu_time_seconds", shear_cpu},
-        {"shear_times", earlier_known
-                            ? "the whole run's: earlier processes' seconds from the checkpoint"
-                            : "this process's only: the checkpoint predates the record of earlier "
-                              "processes' seconds"}};
+        {"shear_times",
+         earlier_known ? "the whole run's: earlier processes' seconds from the checkpoint"
+                       : "this process's only: the checkpoint predates the record of earlier "
+                         "processes' seconds"}};
   if (!c.statics()) {
     const auto tracked = [&](double v) {
       return c.untracked ? io::json("not tracked (--no-energy-tracking)") : io::json(v);
@@ -751,10 +742,9 @@ int run(const config& c) {
          {"energy_balance_error_joule", tracked(balance.error)}});
   }
   if constexpr (Frictional) {
-    summary["parameters"].update(
-        {{"tangential_stiffness", c.tangential_stiffness_ratio * k},
-         {"tangential_damping", c.tangential_damping_ratio * gamma_n},
-         {"tangential_law", "Cundall-Strack linear spring-dashpot, Coulomb bound"}});
+    summary["parameters"].update({{"tangential_stiffness", c.tangential_stiffness_ratio * k},
+                   {"tangential_damping", c.tangential_damping_ratio * gamma_n},
+                   {"tangential_law", "Cundall-Strack linear spring-dashpot, Coulomb bound"}});
     summary["dissipated_friction"] = sys.ledger().dissipated_friction;
   }
   summary["neighbor_list_builds"] = sys.search().rebuild_count();

@@ -80,26 +80,18 @@ std::vector<std::int64_t> non_rattlers(System& sys, particles<double, D>& p) {
   return out;
 }
 
-/// mean over the given ids of x_a − x_b (minimum image in `box`, the box both are in).
-template <int D, class Box>
-vec<double, D> mean_displacement(const std::map<std::int64_t, vec<double, D>>& a,
-                                 const std::map<std::int64_t, vec<double, D>>& b,
-                                 const std::vector<std::int64_t>& ids, const Box& box) {
-  vec<double, D> mean = vec<double, D>::Zero();
-  for (auto id : ids) mean += box.minimum_image((a.at(id) - b.at(id)).eval()) / double(ids.size());
-  return mean;
-}
-
 /// max over the given ids of |(x_a − x_b) − mean(x_a − x_b)| (minimum image in `box`, the box
 /// both are in), the mean translation removed.
 template <int D, class Box>
 double max_relative_displacement(const std::map<std::int64_t, vec<double, D>>& a,
                                  const std::map<std::int64_t, vec<double, D>>& b,
                                  const std::vector<std::int64_t>& ids, const Box& box) {
-  const vec<double, D> mean = mean_displacement<D>(a, b, ids, box);
+  vec<double, D> mean = vec<double, D>::Zero();
+  std::vector<vec<double, D>> d;
+  for (auto id : ids) d.push_back(box.minimum_image((a.at(id) - b.at(id)).eval()));
+  for (const auto& v : d) mean += v / double(d.size());
   double worst = 0;
-  for (auto id : ids)
-    worst = std::max(worst, (box.minimum_image((a.at(id) - b.at(id)).eval()) - mean).norm());
+  for (const auto& v : d) worst = std::max(worst, (v - mean).norm());
   return worst;
 }
 
@@ -306,7 +298,7 @@ std::pair<std::size_t, std::size_t> check_warm_start(const gm::any_minimizer& so
     // the same non-rattler positions, as in the test above (a rattler that slid off its last
     // contact in step 1 is a zero mode: the warm start carries its slide on, at no energy),
     // compared in the box of step k (the preconditioned steps move the packing along its
-    // translation zero mode, by up to 1e-5 m here, so a particle near the edge may lie across
+    // translation zero mode, by about 2e-5 m here, so a particle near the edge may lie across
     // it in one run and not in the other)
     const double bound = 1e3 * 1e-12 * cold.mean_force[k] / testing::stiffness;
     const auto box = testing::periodic_system<D>(cold.lengths[k]);

@@ -10,10 +10,9 @@
 // Protocol time is only a parameter of the box path here: step k puts the box at t₀ + k T/K, T
 // the protocol's period (one cycle; for linear_ramp, its duration), t₀ the box's clock when the
 // run starts. A resumed run (state cycling after step k) continues at step k + 1 without the
-// initial minimisation; the box must be where step k left it (at t₀ + k T/K), or it is refused.
-// Statics have no rate: after each affine step the box is held (zero strain rate) and the
-// velocities are zero, so observers that read contact forces (stress) see the conservative forces
-// only. p.forces() holds the conservative forces after every step.
+// initial minimisation; the box must be where step k left it (at t₀ + k T/K), or it is refused. Statics have no rate: after each affine step the box is held (zero strain rate) and
+// the velocities are zero, so observers that read contact forces (stress) see the conservative
+// forces only. p.forces() holds the conservative forces after every step.
 //
 // A frictional system (FIRE only) holds its tangential histories through each strain step,
 // the affine map included, and commits them when the step's minimisation ends; its steps start
@@ -76,8 +75,8 @@ class warm_start_state {
     point increment;
     for (int a = 0; a < D; ++a) increment[a] = std::log(lengths[a] / previous_lengths[a]);
     const double norm = previous_increment_.squaredNorm();
-    const double ratio =
-        have_displacement_ && norm > 0 ? increment.dot(previous_increment_) / norm : 0.0;
+    const double ratio = have_displacement_ && norm > 0 ? increment.dot(previous_increment_) / norm
+                                                        : 0.0;
     increment_ = increment;
     const auto& ids = p.ids();
     auto& x = p.positions();
@@ -110,8 +109,8 @@ class warm_start_state {
     point mean = point::Zero();
     for (std::size_t k = 0; k < p.size(); ++k) {
       const std::size_t slot = slot_[k];
-      displacement_[slot] =
-          sys.boundary().minimum_image((x[k].template cast<double>() - affine_[slot]).eval());
+      displacement_[slot] = sys.boundary().minimum_image(
+          (x[k].template cast<double>() - affine_[slot]).eval());
       mean += displacement_[slot];
     }
     // a uniform translation is a zero mode of the periodic landscape: extrapolated, the one a
@@ -166,7 +165,9 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
   detail::check_resume(state, total);
   if (state.phase == run_phase::not_started) state.start_time = sys.boundary().time();
   const double t0 = state.start_time;
-  const auto time_of = [&](std::size_t k) { return t0 + period * double(k) / double(per_cycle); };
+  const auto time_of = [&](std::size_t k) {
+    return t0 + period * double(k) / double(per_cycle);
+  };
   if (state.phase != run_phase::not_started && sys.boundary().time() != time_of(state.step)) {
     throw invalid_input(detail::concat("resuming after strain step ", state.step,
                                        " needs the box at t = ", time_of(state.step),
