@@ -4,7 +4,21 @@ if(NOT GRANUM_WITH_JSON)
                       "install nlohmann-json3-dev or configure with -DGRANUM_BUILD_TESTS=OFF")
 endif()
 
-# One executable for the core: each file is its own translation unit, compiled in parallel.
+# One executable for the core. The test files are compiled as unity batches (granum_unity_tests):
+# each file instantiates the same kernels, and compiling them once per batch instead of once per
+# file cuts the compile time of the test executables by about a third; each file keeps its
+# helpers in a namespace of its own (granum_<file>) so that the batches compile.
+function(granum_unity_tests target batch)
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${batch})
+  get_target_property(sources ${target} SOURCES)
+  foreach(source IN LISTS sources)
+    if(source MATCHES "main\\.cpp$")
+      set_source_files_properties(${source} TARGET_DIRECTORY ${target}
+                                  PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+    endif()
+  endforeach()
+endfunction()
+
 add_executable(granum_tests
   main.cpp
   test_concepts.cpp
@@ -24,6 +38,7 @@ add_executable(granum_tests
   test_friction.cpp
 )
 target_link_libraries(granum_tests PRIVATE granum::granum doctest::doctest granum_warnings)
+granum_unity_tests(granum_tests 8)
 # GRANUM_TESTS_SKIP: doctest wildcards (comma-separated) of cases the granum_tests run skips. The
 # sanitize preset skips the long repetitions of one code path (1e5 and 1e6 undamped steps, a
 # full preparation, float against double over a sheared run): under ASan + UBSan they cost 90 %

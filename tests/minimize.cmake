@@ -1,4 +1,4 @@
-# Static solvers: one doctest executable, one translation unit per file.
+# Static solvers: one doctest executable, its files in two unity batches.
 add_executable(granum_minimize_tests
   minimize/main.cpp
   minimize/test_hessian.cpp
@@ -10,4 +10,5 @@ add_executable(granum_minimize_tests
   minimize/test_friction_statics.cpp
 )
 target_link_libraries(granum_minimize_tests PRIVATE granum::granum doctest::doctest granum_warnings)
+granum_unity_tests(granum_minimize_tests 4)
 add_test(NAME granum_minimize_tests COMMAND granum_minimize_tests)

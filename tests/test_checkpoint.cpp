@@ -24,6 +24,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_checkpoint {
+
 using namespace granum;
 namespace fs = std::filesystem;
 
@@ -675,3 +677,5 @@ TEST_CASE("a checkpoint written by another compiler's build restores (the commit
   CHECK(sys.ledger().dissipated_dashpot > before.dissipated_dashpot);
   CHECK(sys.ledger().dissipated_background > before.dissipated_background);
 }
+
+}  // namespace granum_test_checkpoint

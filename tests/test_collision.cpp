@@ -9,6 +9,8 @@
 #include "granum/contact/tangential.hpp"
 #include "support.hpp"
 
+namespace granum_test_collision {
+
 namespace {
 using namespace granum;
 
@@ -551,3 +553,5 @@ TEST_CASE("Mindlin while the contact radius changes: unloading scales F with a, 
   CHECK_THROWS_WITH_AS(contact::mindlin_coulomb_friction<double>(0.0, 0.0, 0.5),
                        doctest::Contains("effective shear modulus"), invalid_input);
 }
+
+}  // namespace granum_test_collision

@@ -4,6 +4,8 @@
 #include <granum/concepts/system.hpp>
 #include <granum/granum.hpp>
 
+namespace granum_test_concepts {
+
 namespace {
 using namespace granum;
 
@@ -73,3 +75,5 @@ TEST_CASE("particle_system is usable after using namespace granum") {
                       boundary::periodic_box<2>({1.0, 1.0}), neighbor::all_pairs{});
   CHECK(sys.options().threads == 1);
 }
+
+}  // namespace granum_test_concepts

@@ -12,6 +12,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_conservation {
+
 namespace {
 using namespace granum;
 
@@ -167,3 +169,5 @@ TEST_CASE("undamped packing over 1e6 steps: energy error bounded") {
                                                                   << "; per tenth:" << tenths);
   CHECK(e.worst < 2e-2);
 }
+
+}  // namespace granum_test_conservation

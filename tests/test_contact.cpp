@@ -14,6 +14,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_contact {
+
 namespace {
 using namespace granum;
 
@@ -237,3 +239,5 @@ TEST_CASE("fabric: a stretched triangular crystal, with a vacancy and a rattler 
   CHECK(row.at("coordination_without_rattlers") == doctest::Approx(2 * contacts / (n - 1)));
   CHECK(trace_row(p, box, last).at("coordination_without_rattlers") == doctest::Approx(6.0));
 }
+
+}  // namespace granum_test_contact

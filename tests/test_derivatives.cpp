@@ -6,6 +6,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_derivatives {
+
 namespace {
 using namespace granum;
 
@@ -75,3 +77,5 @@ TEST_CASE_TEMPLATE("force = −∂E/∂x and σ = −(1/V) ∂E/∂ln L, Hertz l
                    std::integral_constant<int, 2>, std::integral_constant<int, 3>) {
   check_force_and_stress<T::value>(contact::hertz<double>(1e7, 0.1), 17 + T::value);
 }
+
+}  // namespace granum_test_derivatives

@@ -5,6 +5,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_errors {
+
 using namespace granum;
 
 TEST_CASE("particles refuse non-positive or non-finite radius, density, mass") {
@@ -83,3 +85,5 @@ TEST_CASE("a run that explodes stops with status diverged and says why") {
   CHECK(r.message.find("unstable") != std::string::npos);
   CHECK(!r.ok());
 }
+
+}  // namespace granum_test_errors

@@ -12,6 +12,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_friction {
+
 namespace {
 using namespace granum;
 
@@ -518,3 +520,5 @@ TEST_CASE("walls refuse bad input and a particle that passes through them") {
   CHECK_THROWS_WITH_AS(sys.compute_forces(p), doctest::Contains("passed through wall 0"),
                        run_error);
 }
+
+}  // namespace granum_test_friction

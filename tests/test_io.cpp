@@ -12,6 +12,8 @@
 #include <granum/io/vtk.hpp>
 #include "support.hpp"
 
+namespace granum_test_io {
+
 using namespace granum;
 namespace fs = std::filesystem;
 
@@ -247,3 +249,5 @@ TEST_CASE("VTK snapshots and the JSON summary are well formed") {
   j["list"] = std::vector<std::string>{"p", "q"};
   CHECK(j.dump() == R"({"a":1.5,"b":{"c":"x\"y"},"nan":null,"list":["p","q"]})");
 }
+
+}  // namespace granum_test_io

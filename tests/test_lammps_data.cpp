@@ -13,6 +13,8 @@
 #include <granum/io/packing.hpp>
 #include "support.hpp"
 
+namespace granum_test_lammps_data {
+
 using namespace granum;
 namespace fs = std::filesystem;
 
@@ -180,3 +182,5 @@ TEST_CASE("read_any_packing reads either format by its content") {
   CHECK(from_lammps.particles.size() == 4);
   CHECK(from_lammps.box_lengths[1] == doctest::Approx(0.08));
 }
+
+}  // namespace granum_test_lammps_data

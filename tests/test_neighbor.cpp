@@ -15,6 +15,8 @@
 #include "granum/neighbor/pair_history.hpp"
 #include "support.hpp"
 
+namespace granum_test_neighbor {
+
 namespace {
 using namespace granum;
 
@@ -308,3 +310,5 @@ TEST_CASE("pair history refuses a table that names a pair twice or a particle it
   CHECK_THROWS_WITH_AS(h.carry(t, short_ids), doctest::Contains("names particle 1 of 1"),
                        invalid_input);
 }
+
+}  // namespace granum_test_neighbor

@@ -8,6 +8,8 @@
 #include <granum/prepare/random_packing.hpp>
 #include "support.hpp"
 
+namespace granum_test_precision {
+
 using namespace granum;
 
 namespace {
@@ -58,3 +60,5 @@ TEST_CASE_TEMPLATE("float and double agree on the stress of a sheared packing", 
   CHECK(worst_tau < 1e-3 * in_double[0].first);
   CHECK(tau_scale > 10 * worst_tau);  // the shear signal is well above the precision difference
 }
+
+}  // namespace granum_test_precision

@@ -9,6 +9,8 @@
 #include <granum/run/dynamics.hpp>
 #include "support.hpp"
 
+namespace granum_test_prepare {
+
 using namespace granum;
 
 namespace {
@@ -216,3 +218,5 @@ TEST_CASE("preparation near jamming (φ = 0.84) and very dense (φ = 0.95): meas
     CHECK(finite);
   }
 }
+
+}  // namespace granum_test_prepare

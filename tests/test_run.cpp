@@ -25,6 +25,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_run {
+
 namespace {
 using namespace granum;
 namespace fs = std::filesystem;
@@ -366,3 +368,5 @@ TEST_CASE("cyclic pure shear that reaches the minimum-image limit stops with the
   CHECK(k >= k_limit);
   CHECK(k < k_limit + 1);
 }
+
+}  // namespace granum_test_run

@@ -10,6 +10,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_threads {
+
 using namespace granum;
 
 namespace {
@@ -108,3 +110,5 @@ TEST_CASE("threads engage only with enough particles per thread") {
   CHECK(sys.threads_for(100 * per) == 1);
 #endif
 }
+
+}  // namespace granum_test_threads

@@ -11,6 +11,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_3d {
+
 namespace {
 using namespace granum;
 namespace gm = granum::minimize;
@@ -241,3 +243,5 @@ TEST_CASE("3D AQS: the box's work equals the energy change of a stable crystal; 
   CHECK(moduli.shear_modulus_G < moduli.affine_shear_modulus_G);
   CHECK(moduli.shear_modulus_G == doctest::Approx(g_step).epsilon(2e-3));
 }
+
+}  // namespace granum_test_3d

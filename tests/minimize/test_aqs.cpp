@@ -9,6 +9,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_aqs {
+
 namespace {
 using namespace granum;
 namespace gm = granum::minimize;
@@ -218,3 +220,5 @@ TEST_CASE("a quasi-static run resumed from its state takes the steps of a whole 
     moved = std::max(moved, (saved_particles->positions()[i] - p_whole.positions()[i]).norm());
   CHECK(moved == 0);
 }
+
+}  // namespace granum_test_aqs

@@ -18,6 +18,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_aqs_restart {
+
 namespace {
 using namespace granum;
 namespace gm = granum::minimize;
@@ -121,3 +123,5 @@ TEST_CASE("an AQS run resumed from a checkpoint between strain steps ends bit-id
   }
   std::filesystem::remove(file);
 }
+
+}  // namespace granum_test_aqs_restart

@@ -15,6 +15,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_friction_statics {
+
 namespace {
 using namespace granum;
 namespace gm = granum::minimize;
@@ -380,3 +382,5 @@ TEST_CASE_TEMPLATE("a quasi-static strain cycle of a frictional packing: reversi
   const auto [w_slide, s_slide] = cycle_work<D>(0.3, 1e-3, 16);
   CHECK(w_slide > 1e-4 * s_slide);
 }
+
+}  // namespace granum_test_friction_statics

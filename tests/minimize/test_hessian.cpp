@@ -9,6 +9,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_hessian {
+
 namespace {
 using namespace granum;
 namespace gm = granum::minimize;
@@ -122,3 +124,5 @@ TEST_CASE_TEMPLATE("two disks: eigenvalues κ along the normal and −f/d across
   check_two_disks<T::value>(contact::linear_spring_dashpot<double>(testing::stiffness, 0.3));
   check_two_disks<T::value>(contact::hertz<double>(1e7, 0.1));
 }
+
+}  // namespace granum_test_hessian

@@ -10,6 +10,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_minimizers {
+
 namespace {
 using namespace granum;
 namespace gm = granum::minimize;
@@ -713,3 +715,5 @@ TEST_CASE("float forces: the minimisers reach a relative residual of 1e-5 on a c
     CHECK(res.energy == doctest::Approx(expected).epsilon(1e-5));
   }
 }
+
+}  // namespace granum_test_minimizers

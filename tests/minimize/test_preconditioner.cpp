@@ -19,6 +19,8 @@
 
 #include "support.hpp"
 
+namespace granum_test_preconditioner {
+
 namespace {
 using namespace granum;
 namespace gm = granum::minimize;
@@ -449,3 +451,5 @@ TEST_CASE("fire-newton: the trust region's minimum of a jittered packing, 2D and
                          doctest::Contains("fire-newton retry factor"), invalid_input);
   }
 }
+
+}  // namespace granum_test_preconditioner

@@ -13,6 +13,8 @@
 
 #include "granum/model/fit.hpp"
 
+namespace granum_test_fit {
+
 using namespace granum::model;
 
 namespace {
@@ -219,3 +221,5 @@ TEST_CASE("fit refuses a K that does not divide the samples per cycle") {
   CHECK_THROWS_WITH_AS(fit<improved_model<>>({data}, options), doctest::Contains("must divide"),
                        granum::invalid_input);
 }
+
+}  // namespace granum_test_fit

@@ -13,6 +13,8 @@
 
 #include "granum/model/least_squares.hpp"
 
+namespace granum_test_least_squares {
+
 using namespace granum::model;
 
 namespace {
@@ -205,3 +207,5 @@ TEST_CASE("a table whose transform does not match its bounds is refused with the
                        doctest::Contains("2 residuals for 2 free parameters"),
                        granum::invalid_input);
 }
+
+}  // namespace granum_test_least_squares

@@ -10,6 +10,8 @@
 #include "granum/model/odeint.hpp"
 #include "granum/model/variants.hpp"
 
+namespace granum_test_model {
+
 using namespace granum::model;
 
 namespace {
@@ -343,3 +345,5 @@ TEST_CASE("refusals name the problem") {
                                  segment(0.01, 4), bounded),
                        doctest::Contains("steps per node"), granum::invalid_input);
 }
+
+}  // namespace granum_test_model
