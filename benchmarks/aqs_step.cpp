@@ -2,7 +2,8 @@
 // in [3.7, 7.4] mm, k = 1e4 N/m) at φ = 0.85, pure-shear increment λ = 1 + 1e-5 (LAMMPS: x scale
 // 1.00001, y volume), relative tolerance 1e-10. Prints a table and, with --lammps DIR, writes the
 // relaxed packing as a LAMMPS data file (io::write_lammps_data) for the side-by-side run
-// (benchmarks/lammps/).
+// (benchmarks/lammps/). It also times the sparse Cholesky factorisation of the relaxed packing's
+// Hessian (Eigen's, and CHOLMOD's where CMake found it).
 // With --cycles C it also runs C cycles of the seed protocol (80 steps per cycle, g = 0.001,
 // one-sided cosine) with --protocol-solver and prints the per-cycle cost.
 //
@@ -17,6 +18,9 @@
 #include <vector>
 
 #include <Eigen/SparseCholesky>
+#if GRANUM_HAVE_CHOLMOD
+#include <Eigen/CholmodSupport>
+#endif
 
 #include <granum/granum.hpp>
 #include <granum/io/lammps_data.hpp>
@@ -115,35 +119,54 @@ int main(int argc, char** argv) {
         1e3 * eval, 1e3 * hvp, 1e3 * core, l.state().contacts);
     // what a sparse direct preconditioner would cost: the assembled Hessian shifted by 1e-4 of
     // the mean contact stiffness (the translations and rattlers' zero modes), Eigen's simplicial
-    // Cholesky with AMD ordering
+    // Cholesky with AMD ordering and, where it was found, CHOLMOD's
     {
       Eigen::SparseMatrix<double> h = gm::hessian_matrix(sys, s.p);
       double mean_stiffness = 0;
       for (const auto& c : lc.curvature()) mean_stiffness += c.stiffness;
       mean_stiffness /= double(std::max<std::size_t>(1, lc.curvature().size()));
       for (Eigen::Index k = 0; k < h.rows(); ++k) h.coeffRef(k, k) += 1e-4 * mean_stiffness;
-      const int trials = 5;
-      double analyse = 1e30, factorise = 1e30, solve = 1e30;
+      const Eigen::VectorXd b = Eigen::Map<const Eigen::VectorXd>(v.data(), v.size());
+      // analysis, factorisation and one solve of a sparse Cholesky solver, minima of 5 trials
+      auto time_factor = [&](const char* what, auto& solver, auto nnz) {
+        const int trials = 5;
+        double analyse = 1e30, factorise = 1e30, solve = 1e30;
+        Eigen::VectorXd x;
+        for (int k = 0; k < trials; ++k) {
+          t0 = clock_type::now();
+          solver.analyzePattern(h);
+          analyse = std::min(analyse, seconds_since(t0));
+          t0 = clock_type::now();
+          solver.factorize(h);
+          factorise = std::min(factorise, seconds_since(t0));
+          t0 = clock_type::now();
+          x = solver.solve(b);
+          solve = std::min(solve, seconds_since(t0));
+        }
+        std::printf(
+            "sparse Cholesky of H + 1e-4 mean(k) I (%s; min of %d): %s, analysis %.1f ms, "
+            "factorisation %.1f ms, solve %.2f ms (= %.0f HVPs), nnz(L) %ld for %ld unknowns, "
+            "|Hx - b|/|b| %.1e\n",
+            what, trials, solver.info() == Eigen::Success ? "ok" : "failed", 1e3 * analyse,
+            1e3 * factorise, 1e3 * solve, solve / hvp, long(nnz(solver)), long(h.rows()),
+            (h * x - b).norm() / b.norm());
+      };
       Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::AMDOrdering<int>> llt;
-      Eigen::VectorXd b = Eigen::Map<const Eigen::VectorXd>(v.data(), v.size()), x;
-      for (int k = 0; k < trials; ++k) {
-        t0 = clock_type::now();
-        llt.analyzePattern(h);
-        analyse = std::min(analyse, seconds_since(t0));
-        t0 = clock_type::now();
-        llt.factorize(h);
-        factorise = std::min(factorise, seconds_since(t0));
-        t0 = clock_type::now();
-        x = llt.solve(b);
-        solve = std::min(solve, seconds_since(t0));
-      }
-      const Eigen::SparseMatrix<double> factor = llt.matrixL();
-      std::printf(
-          "sparse Cholesky of H + 1e-4 mean(k) I (Eigen SimplicialLLT, AMD; min of %d): %s, "
-          "analysis %.1f ms, factorisation %.1f ms, solve %.2f ms (= %.0f HVPs), nnz(L) %ld for "
-          "%ld unknowns\n",
-          trials, llt.info() == Eigen::Success ? "ok" : "failed", 1e3 * analyse, 1e3 * factorise,
-          1e3 * solve, solve / hvp, long(factor.nonZeros()), long(h.rows()));
+      time_factor("Eigen SimplicialLLT, AMD", llt, [](const auto& f) {
+        return Eigen::SparseMatrix<double>(f.matrixL()).nonZeros();
+      });
+#if GRANUM_HAVE_CHOLMOD
+      // CHOLMOD's supernodal factor (its dense blocks through the BLAS that libblas.so.3 is) and
+      // its simplicial LDLᵀ, CHOLMOD's own choice of ordering
+      Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> supernodal;
+      time_factor("CHOLMOD supernodal LLT", supernodal,
+                  [](auto& f) { return Eigen::Index(f.cholmod().lnz); });
+      Eigen::CholmodSimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> simplicial;
+      time_factor("CHOLMOD simplicial LDLT", simplicial,
+                  [](auto& f) { return Eigen::Index(f.cholmod().lnz); });
+#else
+      std::printf("CHOLMOD: not built (libsuitesparse-dev not found when configured)\n");
+#endif
     }
     if (!lammps_dir.empty())
       io::write_lammps_data(lammps_dir + "/packing.data", s.p, sys.boundary());

@@ -700,7 +700,7 @@ TEST_CASE("float forces: the minimisers reach a relative residual of 1e-5 on a c
         contact::linear_spring_dashpot<float>(float(testing::stiffness), 0.0f),
         boundary::periodic_box<2>(s.lengths), neighbor::verlet_list<2>{});
     gm::convergence c = gm::convergence::relative(1e-5);
-    c.max_iterations = 20000;
+    c.max_iterations = 2000;  // the others converge within 150
     const auto res = gm::minimize(sys, p, gm::make_minimizer(name), c);
     MESSAGE(name << " (float): " << std::string(to_string(res.status)) << " in " << res.iterations
                  << " iterations, residual " << res.residual << ", E " << res.energy
