@@ -19,6 +19,16 @@ function(granum_unity_tests target batch)
   endforeach()
 endfunction()
 
+# The test of a doctest executable, without the cases that `skip` matches (doctest wildcards,
+# comma-separated; empty: none).
+function(granum_add_doctest target skip)
+  set(arguments)
+  if(skip)
+    set(arguments "--test-case-exclude=${skip}")
+  endif()
+  add_test(NAME ${target} COMMAND ${target} ${arguments})
+endfunction()
+
 add_executable(granum_tests
   main.cpp
   test_concepts.cpp
@@ -44,12 +54,8 @@ granum_unity_tests(granum_tests 8)
 # full preparation, float against double over a sheared run): under ASan + UBSan they cost 90 %
 # of the run and reach no code that the short cases do not.
 set(GRANUM_TESTS_SKIP "" CACHE STRING "doctest test cases that the granum_tests run skips")
-set(granum_tests_arguments)
-if(GRANUM_TESTS_SKIP)
-  set(granum_tests_arguments "--test-case-exclude=${GRANUM_TESTS_SKIP}")
-endif()
 target_compile_definitions(granum_tests PRIVATE GRANUM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-add_test(NAME granum_tests COMMAND granum_tests ${granum_tests_arguments})
+granum_add_doctest(granum_tests "${GRANUM_TESTS_SKIP}")
 
 # The package as a consumer sees it: install into a scratch prefix, then build a small program
 # with find_package(granum).

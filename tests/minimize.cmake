@@ -14,8 +14,4 @@ granum_unity_tests(granum_minimize_tests 4)
 # GRANUM_MINIMIZE_TESTS_SKIP: as GRANUM_TESTS_SKIP, for this executable's run.
 set(GRANUM_MINIMIZE_TESTS_SKIP "" CACHE STRING
     "doctest test cases that the granum_minimize_tests run skips")
-set(granum_minimize_tests_arguments)
-if(GRANUM_MINIMIZE_TESTS_SKIP)
-  set(granum_minimize_tests_arguments "--test-case-exclude=${GRANUM_MINIMIZE_TESTS_SKIP}")
-endif()
-add_test(NAME granum_minimize_tests COMMAND granum_minimize_tests ${granum_minimize_tests_arguments})
+granum_add_doctest(granum_minimize_tests "${GRANUM_MINIMIZE_TESTS_SKIP}")
