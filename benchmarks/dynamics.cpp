@@ -9,7 +9,8 @@
 //                     cost of the list's non-touching pairs
 //   list_build        one Verlet-list build (cells, sort, pair table)
 //   step              one velocity Verlet step with the box deforming, N = 1e3 … 1e6 (tiles of a
-//                     relaxed packing), 1 and 2 threads: cost per particle-step and its scaling
+//                     relaxed packing), 1 and 2 threads: cost per particle-step and its scaling;
+//                     simd:0 rows run the compiler's pair loop in place of the explicit AVX2 one
 //   reference_step    the same work as step (deforming box with affine remap, the same list and
 //                     skin, background friction, energy flows when granum's are on) as a plain
 //                     hand-written loop over raw arrays: the yardstick for the abstraction's cost
@@ -99,10 +100,11 @@ using shear = boundary::pure_shear<D, boundary::one_sided_cosine>;
 
 template <class Law, class Damping, class S, int D>
 auto seed_system(const prepare::packing<S, D>& pk, Law law, Damping damping, bool track,
-                 int threads, neighbor::verlet_list_options list = {}) {
+                 int threads, neighbor::verlet_list_options list = {}, bool explicit_simd = true) {
   system_options o;
   o.track_energy = track;
   o.threads = threads;
+  o.explicit_simd = explicit_simd;
   return particle_system(
       std::move(law), boundary::periodic_box<D, shear<D>>(shear<D>(pk.box_lengths, {0.001, 0.05})),
       neighbor::verlet_list<D>(list), std::move(damping), o);
@@ -191,7 +193,7 @@ void step(benchmark::State& state) {
   const auto& pk = packing_of<S, D>(state.range(0));
   auto p = pk.particles;
   auto sys = seed_system(pk, seed_law<S, D>(), damping::background_friction<S>(S(0.0294)),
-                         state.range(1) != 0, int(state.range(2)));
+                         state.range(1) != 0, int(state.range(2)), {}, state.range(3) != 0);
   time_steps(state, sys, p);
   state.counters["threads"] = sys.threads_for(p.size());
   state.counters["builds"] = double(sys.search().rebuild_count());
@@ -404,20 +406,24 @@ BENCHMARK(forces_skin)
 BENCHMARK(list_build<2>)->Arg(seed_n)->ArgName("N")->UseRealTime();
 BENCHMARK(list_build<3>)->Arg(seed_n)->ArgName("N")->UseRealTime();
 BENCHMARK(step<double, 2>)
-    ->ArgsProduct({{1000, 4000, 10000, 100000, 1000000}, {1}, {1, 2}})
-    ->ArgNames({"N", "energy", "threads"})
+    ->ArgsProduct({{1000, 4000, 10000, 100000, 1000000}, {1}, {1, 2}, {1}})
+    ->ArgNames({"N", "energy", "threads", "simd"})
     ->UseRealTime();
 BENCHMARK(step<double, 2>)
-    ->ArgsProduct({{10000}, {0}, {1, 2}})
-    ->ArgNames({"N", "energy", "threads"})
+    ->ArgsProduct({{10000}, {0}, {1, 2}, {1}})
+    ->ArgNames({"N", "energy", "threads", "simd"})
+    ->UseRealTime();
+BENCHMARK(step<double, 2>)
+    ->ArgsProduct({{10000}, {0, 1}, {1, 2}, {0}})
+    ->ArgNames({"N", "energy", "threads", "simd"})
     ->UseRealTime();
 BENCHMARK(step<float, 2>)
-    ->ArgsProduct({{10000}, {1}, {1, 2}})
-    ->ArgNames({"N", "energy", "threads"})
+    ->ArgsProduct({{10000}, {1}, {1, 2}, {1}})
+    ->ArgNames({"N", "energy", "threads", "simd"})
     ->UseRealTime();
 BENCHMARK(step<double, 3>)
-    ->ArgsProduct({{10000}, {1}, {1, 2}})
-    ->ArgNames({"N", "energy", "threads"})
+    ->ArgsProduct({{10000}, {1}, {1, 2}, {1}})
+    ->ArgNames({"N", "energy", "threads", "simd"})
     ->UseRealTime();
 BENCHMARK(frictional_step<double, 2>)->Arg(10000)->ArgName("N")->UseRealTime();
 BENCHMARK(frictional_step<double, 3>)->Arg(10000)->ArgName("N")->UseRealTime();

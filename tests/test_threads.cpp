@@ -2,7 +2,8 @@
 // forces, kick) gives bit-identical positions, velocities, forces and energy ledger for 1, 2 and 3
 // threads, and so do the observers' contact sums (stress, fabric, E_pot), with background
 // friction in every frame and both drives. Without OpenMP the thread option is accepted
-// and the run is serial, with the same bits.
+// and the run is serial, with the same bits. The explicit AVX2 pair loop (detail/pair_avx2.hpp)
+// gives the compiler's loop's forces, flows and trajectories to rounding.
 #include <doctest/doctest.h>
 
 #include <cmath>
@@ -92,6 +93,102 @@ TEST_CASE("1, 2 and 3 threads give bit-identical trajectories, forces and energy
   compare_threads<boundary::affine_remap>(damping::reference_frame::absolute);
   compare_threads<boundary::images_only>(damping::reference_frame::affine);
   compare_threads<boundary::images_only>(damping::reference_frame::absolute);
+}
+
+namespace {
+/// One force evaluation and 50 steps with the explicit AVX2 pair loop and with the compiler's
+/// (system_options::explicit_simd): forces, flows and trajectories equal to rounding.
+template <class Drive>
+void compare_pair_loops(dashpot_velocity dashpot, bool track) {
+  constexpr int D = 2;
+  const int n = 24;
+  const double r0 = 5e-3;
+  const auto start = testing::lattice_packing<double, D>(n, r0, 0.02, 0.1, 0.05, 0.05, 17);
+  using shear = boundary::pure_shear<D, boundary::symmetric_sine>;
+  const shear protocol(testing::cube<D>(n * 2 * r0 * 0.98), {0.01, 0.005});
+  auto run = [&](bool simd, int steps) {
+    auto p = start;
+    system_options o;
+    o.dashpot = dashpot;
+    o.track_energy = track;
+    o.explicit_simd = simd;
+    granum::particle_system sys(contact::linear_spring_dashpot<double>(1e4, 0.05),
+                                boundary::periodic_box<D, shear, Drive>(protocol),
+                                neighbor::verlet_list<D>{},
+                                damping::background_friction<double>(0.01), o);
+    sys.prepare(p);
+    sys.advance_to(0.001, p);  // the box at a strain rate: the affine terms are not zero
+    sys.compute_forces(p);
+    const energy_flows flows = sys.flows();
+    const auto forces = p.forces();
+    if (steps > 0) REQUIRE(integrate_steps(velocity_verlet{}, sys, p, 1e-5, steps).ok());
+    return std::make_tuple(forces, flows, p);
+  };
+  for (int steps : {0, 50}) {
+    const auto [f_simd, flows_simd, p_simd] = run(true, steps);
+    const auto [f_plain, flows_plain, p_plain] = run(false, steps);
+    double largest = 0, difference = 0;
+    for (std::size_t i = 0; i < f_plain.size(); ++i) {
+      largest = std::max(largest, f_plain[i].norm());
+      difference = std::max(difference, (f_simd[i] - f_plain[i]).norm());
+    }
+    REQUIRE(largest > 0);
+    CHECK(difference <= 1e-12 * largest);
+    CHECK(flows_simd.excessive_overlap == flows_plain.excessive_overlap);
+    if (track) {
+      CHECK(flows_plain.dashpot > 0);
+      CHECK(flows_plain.box != 0);
+      CHECK(std::abs(flows_simd.dashpot - flows_plain.dashpot) <=
+            1e-10 * std::abs(flows_plain.dashpot));
+      CHECK(std::abs(flows_simd.box - flows_plain.box) <= 1e-10 * std::abs(flows_plain.box));
+    } else {
+      CHECK(flows_simd.dashpot == 0);
+      CHECK(flows_simd.box == 0);
+    }
+    double moved = 0;
+    for (std::size_t i = 0; i < p_plain.size(); ++i) {
+      REQUIRE(p_simd.ids()[i] == p_plain.ids()[i]);
+      moved = std::max(moved, (p_simd.positions()[i] - p_plain.positions()[i]).norm());
+    }
+    CHECK(moved <= 1e-12 * r0);
+  }
+}
+}  // namespace
+
+TEST_CASE("the explicit AVX2 pair loop gives the compiler's forces, flows and trajectories") {
+  using sys_type = particle_system<contact::linear_spring_dashpot<double>,
+                                   boundary::periodic_box<2>, neighbor::verlet_list<2>>;
+  MESSAGE("explicit AVX2 pair loop in this build: " << std::string(sys_type::avx2_pairs ? "yes" : "no"));
+  for (bool track : {true, false}) {
+    compare_pair_loops<boundary::affine_remap>(dashpot_velocity::full, track);
+    compare_pair_loops<boundary::affine_remap>(dashpot_velocity::peculiar, track);
+    compare_pair_loops<boundary::images_only>(dashpot_velocity::full, track);
+  }
+}
+
+TEST_CASE("the explicit AVX2 pair loop reports an excessive overlap as the compiler's does") {
+  for (bool simd : {true, false}) {
+    // five pairs overlapping by δ = 0.012 = 0.6 (r_i + r_j): more than one vector of four
+    particles<double, 2> p;
+    for (int k = 0; k < 5; ++k) {
+      p.add_with_density({0.500, 0.1 + 0.15 * k}, 0.01, 20.0);
+      p.add_with_density({0.508, 0.1 + 0.15 * k}, 0.01, 20.0);
+    }
+    system_options o;
+    o.explicit_simd = simd;
+    granum::particle_system sys(contact::linear_spring_dashpot<double>(1e4, 0.05),
+                                boundary::periodic_box<2>({1.0, 1.0}), neighbor::verlet_list<2>{},
+                                damping::no_background_friction{}, o);
+    sys.prepare(p);
+    sys.compute_forces(p);
+    CHECK(sys.flows().excessive_overlap);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      // k δ along x, the left disk of each pair (even id) pushed to −x
+      const double sign = p.ids()[i] % 2 == 0 ? -1.0 : 1.0;
+      CHECK(std::abs(p.forces()[i][0] - sign * 1e4 * 0.012) <= 1e-9);
+      CHECK(std::abs(p.forces()[i][1]) <= 1e-9);
+    }
+  }
 }
 
 TEST_CASE("threads engage only with enough particles per thread") {

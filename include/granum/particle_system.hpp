@@ -62,12 +62,14 @@
 
 #include "granum/boundary/periodic_box.hpp"
 #include "granum/concepts/contact_law.hpp"
+#include "granum/contact/linear_spring_dashpot.hpp"
 #include "granum/contact/normal_contact.hpp"
 #include "granum/core/contact_geometry.hpp"
 #include "granum/core/error.hpp"
 #include "granum/core/particles.hpp"
 #include "granum/damping/background_friction.hpp"
 #include "granum/detail/compensated_sum.hpp"
+#include "granum/detail/pair_avx2.hpp"
 #include "granum/detail/parallel.hpp"
 #include "granum/detail/vectorise.hpp"
 #include "granum/neighbor/image_shift.hpp"
@@ -93,6 +95,10 @@ struct system_options {
   /// partitions out, so at most this many work on the pairs; the results depend on this number
   /// (the order of the sums), never on the threads.
   int force_partitions = 2;
+  /// The explicit AVX2 pair loop where it applies (detail/pair_avx2.hpp: disks, double, the
+  /// linear spring-dashpot law, an AVX2 and FMA build); off, the compiler's vectorised loop runs.
+  /// The two agree to rounding; either gives the same bits for any number of threads.
+  bool explicit_simd = true;
 };
 
 /// Powers at one force evaluation [W].
@@ -285,6 +291,11 @@ class particle_system {
   using particles_type = particles<scalar_type, dimension>;
   using vector_type = vec<scalar_type, dimension>;
   static constexpr bool remaps_positions = Boundary::drive_type::remaps_positions;
+  /// Whether the pair loop has its explicit AVX2 form here (system_options::explicit_simd).
+  static constexpr bool avx2_pairs =
+      GRANUM_PAIR_AVX2 && GRANUM_PAIR_SIMD && GRANUM_VECTOR_PAIRS && dimension == 2 &&
+      std::is_same_v<scalar_type, double> &&
+      std::is_same_v<Law, contact::linear_spring_dashpot<double>>;
   /// Whether the search has a skin to check each step (a Verlet list), or updates every step.
   static constexpr bool checks_skin =
       requires(const Search& s, const particles_type& q, const Boundary& b) {
@@ -896,13 +907,29 @@ class particle_system {
     const S limit = S(divergence_overlap);
     int excessive = 0;
     double dashpot = 0, box_power = 0;
+    std::size_t start = begin;
+#if GRANUM_PAIR_AVX2 && GRANUM_PAIR_SIMD
+    if constexpr (avx2_pairs) {
+      // the seed's case in AVX2 (detail/pair_avx2.hpp); the remainder of the block below
+      if (options_.explicit_simd) {
+        const auto sums = detail::linear_pairs_avx2<remaps_positions, Track, DashpotFull>(
+            x, v, radius, first + begin, second + begin, end - begin, frame.l, frame.inverse_l,
+            frame.rate, frame.length_rate, law.normal_stiffness, law.normal_damping, limit,
+            row_force);
+        dashpot = sums.dashpot;
+        box_power = sums.box;
+        excessive = int(sums.excessive);
+        start = begin + sums.pairs;
+      }
+    }
+#endif
     // the loop writes only the pair fields, which nothing in it reads
 #if GRANUM_PAIR_SIMD
 #pragma omp simd reduction(+ : dashpot, box_power) reduction(| : excessive)
 #else
     GRANUM_IVDEP
 #endif
-    for (std::size_t k = begin; k < end; ++k) {
+    for (std::size_t k = start; k < end; ++k) {
       const std::size_t i = first[k], j = second[k];
       auto g = nearest_pair_geometry<S, D>(x, i, j, frame.l, frame.inverse_l, radius[i], radius[j]);
       excessive |= int(g.overlap > limit * g.contact_distance);

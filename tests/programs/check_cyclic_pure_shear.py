@@ -122,16 +122,21 @@ def main():
           f"estimated {estimate.get('seconds', 0):.3g} s for a shear of "
           f"{summary['shear_wall_time_seconds']:.3g} s")
 
-    # tau follows the strain rate: positive while loading, negative while unloading, checked where
-    # the one-sided profile shears fastest (a quarter and three quarters of a cycle); at the turning
-    # points the rate is zero and tau relaxes towards zero, so its sign there is not asserted
+    # tau follows the strain rate: at the same strain gamma = g, reached where the one-sided
+    # profile shears fastest (a quarter and three quarters of a cycle), tau is higher while
+    # loading than while unloading, in every cycle (the loop runs the way the shear does). Its
+    # sign there is not asserted: after the first cycle's rearrangements the loop of a small
+    # packing may sit off zero (tau < 0 at both points in some of them)
     half, quarter = samples // 2, samples // 4
-    signs = True
+    signs, gaps = True, []
     for c in range(cycles):
         loading = [float(t["tau"]) for t in trace[c * samples:c * samples + half + 1]]
         unloading = [float(t["tau"]) for t in trace[c * samples + half:(c + 1) * samples + 1]]
-        signs = signs and loading[quarter] > 0 > unloading[quarter]
-    check(signs, "tau > 0 at the fastest loading and < 0 at the fastest unloading of every cycle")
+        gaps.append(loading[quarter] - unloading[quarter])
+        signs = signs and loading[quarter] > unloading[quarter]
+    check(signs and float(trace[quarter]["tau"]) > 0,
+          "tau at the fastest loading exceeds tau at the fastest unloading in every cycle (by "
+          f"{min(gaps):.3g} to {max(gaps):.3g} N/m), and is positive in the first")
 
     # closed loops after the transient: p at the start of the last cycles changes by < 2 %
     p_start = [float(c["p"]) for c in cycle_rows]
