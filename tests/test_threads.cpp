@@ -98,8 +98,8 @@ TEST_CASE("1, 2 and 3 threads give bit-identical trajectories, forces and energy
 namespace {
 /// One force evaluation and 50 steps with the explicit AVX2 pair loop and with the compiler's
 /// (system_options::explicit_simd): forces, flows and trajectories equal to rounding.
-template <class Drive>
-void compare_pair_loops(dashpot_velocity dashpot, bool track) {
+template <class Drive, class Law>
+void compare_pair_loops(const Law& law, dashpot_velocity dashpot, bool track) {
   constexpr int D = 2;
   const int n = 24;
   const double r0 = 5e-3;
@@ -112,10 +112,11 @@ void compare_pair_loops(dashpot_velocity dashpot, bool track) {
     o.dashpot = dashpot;
     o.track_energy = track;
     o.explicit_simd = simd;
-    granum::particle_system sys(contact::linear_spring_dashpot<double>(1e4, 0.05),
-                                boundary::periodic_box<D, shear, Drive>(protocol),
+    granum::particle_system sys(law, boundary::periodic_box<D, shear, Drive>(protocol),
                                 neighbor::verlet_list<D>{},
                                 damping::background_friction<double>(0.01), o);
+    static_assert(decltype(sys)::avx2_pairs == bool(GRANUM_PAIR_AVX2 && GRANUM_PAIR_SIMD &&
+                                                    GRANUM_VECTOR_PAIRS));
     sys.prepare(p);
     sys.advance_to(0.001, p);  // the box at a strain rate: the affine terms are not zero
     sys.compute_forces(p);
@@ -136,7 +137,7 @@ void compare_pair_loops(dashpot_velocity dashpot, bool track) {
     CHECK(difference <= 1e-12 * largest);
     CHECK(flows_simd.excessive_overlap == flows_plain.excessive_overlap);
     if (track) {
-      CHECK(flows_plain.dashpot > 0);
+      CHECK((flows_plain.dashpot > 0) == Law::is_dissipative);
       CHECK(flows_plain.box != 0);
       CHECK(std::abs(flows_simd.dashpot - flows_plain.dashpot) <=
             1e-10 * std::abs(flows_plain.dashpot));
@@ -155,14 +156,18 @@ void compare_pair_loops(dashpot_velocity dashpot, bool track) {
 }
 }  // namespace
 
-TEST_CASE("the explicit AVX2 pair loop gives the compiler's forces, flows and trajectories") {
+TEST_CASE("the explicit AVX2 pair loop gives the compiler's forces, flows and trajectories, with and without the dashpot") {
   using sys_type = particle_system<contact::linear_spring_dashpot<double>,
                                    boundary::periodic_box<2>, neighbor::verlet_list<2>>;
   MESSAGE("explicit AVX2 pair loop in this build: " << std::string(sys_type::avx2_pairs ? "yes" : "no"));
+  const contact::linear_spring_dashpot<double> law(1e4, 0.05);
+  const contact::undamped<contact::linear_spring_dashpot<double>> undamped(law);
   for (bool track : {true, false}) {
-    compare_pair_loops<boundary::affine_remap>(dashpot_velocity::full, track);
-    compare_pair_loops<boundary::affine_remap>(dashpot_velocity::peculiar, track);
-    compare_pair_loops<boundary::images_only>(dashpot_velocity::full, track);
+    compare_pair_loops<boundary::affine_remap>(law, dashpot_velocity::full, track);
+    compare_pair_loops<boundary::affine_remap>(law, dashpot_velocity::peculiar, track);
+    compare_pair_loops<boundary::images_only>(law, dashpot_velocity::full, track);
+    compare_pair_loops<boundary::affine_remap>(undamped, dashpot_velocity::full, track);
+    compare_pair_loops<boundary::images_only>(undamped, dashpot_velocity::full, track);
   }
 }
 

@@ -64,6 +64,7 @@
 #include "granum/concepts/contact_law.hpp"
 #include "granum/contact/linear_spring_dashpot.hpp"
 #include "granum/contact/normal_contact.hpp"
+#include "granum/contact/undamped.hpp"
 #include "granum/core/contact_geometry.hpp"
 #include "granum/core/error.hpp"
 #include "granum/core/particles.hpp"
@@ -96,7 +97,7 @@ struct system_options {
   /// (the order of the sums), never on the threads.
   int force_partitions = 2;
   /// The explicit AVX2 pair loop where it applies (detail/pair_avx2.hpp: disks, double, the
-  /// linear spring-dashpot law, an AVX2 and FMA build); off, the compiler's vectorised loop runs.
+  /// linear spring-dashpot law with or without its dashpot, an AVX2 and FMA build); off, the compiler's vectorised loop runs.
   /// The two agree to rounding; either gives the same bits for any number of threads.
   bool explicit_simd = true;
 };
@@ -295,7 +296,8 @@ class particle_system {
   static constexpr bool avx2_pairs =
       GRANUM_PAIR_AVX2 && GRANUM_PAIR_SIMD && GRANUM_VECTOR_PAIRS && dimension == 2 &&
       std::is_same_v<scalar_type, double> &&
-      std::is_same_v<Law, contact::linear_spring_dashpot<double>>;
+      (std::is_same_v<Law, contact::linear_spring_dashpot<double>> ||
+       std::is_same_v<Law, contact::undamped<contact::linear_spring_dashpot<double>>>);
   /// Whether the search has a skin to check each step (a Verlet list), or updates every step.
   static constexpr bool checks_skin =
       requires(const Search& s, const particles_type& q, const Boundary& b) {
@@ -912,10 +914,12 @@ class particle_system {
     if constexpr (avx2_pairs) {
       // the seed's case in AVX2 (detail/pair_avx2.hpp); the remainder of the block below
       if (options_.explicit_simd) {
-        const auto sums = detail::linear_pairs_avx2<remaps_positions, Track, DashpotFull>(
-            x, v, radius, first + begin, second + begin, end - begin, frame.l, frame.inverse_l,
-            frame.rate, frame.length_rate, law.normal_stiffness, law.normal_damping, limit,
-            row_force);
+        constexpr bool dissipative = Law::is_dissipative;
+        const auto sums =
+            detail::linear_pairs_avx2<remaps_positions, dissipative, Track, DashpotFull>(
+                x, v, radius, first + begin, second + begin, end - begin, frame.l,
+                frame.inverse_l, frame.rate, frame.length_rate, law.normal_stiffness,
+                dissipative ? law.normal_damping : 0.0, limit, row_force);
         dashpot = sums.dashpot;
         box_power = sums.box;
         excessive = int(sums.excessive);

@@ -1,6 +1,6 @@
 #pragma once
 // The pair loop of the seed's scene written with AVX2 intrinsics: disks (D = 2), double
-// precision, the linear spring-dashpot law. The compiler's vectorised loop (particle_system's
+// precision, the linear spring-dashpot law (and the same law without its dashpot). The compiler's vectorised loop (particle_system's
 // pair_forces) loads each pair's coordinates, velocities and radii lane by lane where the target
 // has no fast gathers (AMD Zen before Zen 4, most x86-64 without AVX-512): on such machines it
 // spends most of its time assembling vectors and spilling registers. Here each particle's
@@ -31,13 +31,14 @@ struct avx2_pair_sums {
   std::size_t pairs = 0;  ///< pairs handled: the largest multiple of 4 not above m
 };
 
-/// The first 4⌊m/4⌋ of the m pairs (first[k], second[k]) under the linear law f = k δ + γ δ̇:
+/// The first 4⌊m/4⌋ of the m pairs (first[k], second[k]) under the linear law f = k δ + γ δ̇
+/// (Dissipative; otherwise f = k δ, and the velocities are not read):
 /// f_k n_k into out (row order, D = 2 per pair). x, v: D per particle; l, inverse_l: the box's
 /// lengths and their inverses; rate: ε̇ per axis (RemapsPositions: u_n = d Σ n_a² ε̇_a) or
 /// length_rate: L̇ per axis (images only: u_n = −Σ n_a m_a L̇_a); limit: the divergence guard's
 /// δ/(r_i + r_j). Track adds the dashpot power (f − kδ) δ̇ and the box power −f_box u_n
 /// (f_box = f with DashpotFull, kδ without); DashpotFull adds u_n to the dashpot's velocity.
-template <bool RemapsPositions, bool Track, bool DashpotFull>
+template <bool RemapsPositions, bool Dissipative, bool Track, bool DashpotFull>
 inline avx2_pair_sums linear_pairs_avx2(const double* __restrict x, const double* __restrict v,
                                         const double* __restrict radius,
                                         const std::uint32_t* __restrict first,
@@ -91,23 +92,29 @@ inline avx2_pair_sums linear_pairs_avx2(const double* __restrict x, const double
         _mm256_or_pd(excessive, _mm256_cmp_pd(gap, _mm256_mul_pd(lim, contact), _CMP_GT_OQ));
     const __m256d on = _mm256_and_pd(touching, one);
     const __m256d overlap = _mm256_and_pd(touching, gap);
-    __m256d un;
-    if constexpr (RemapsPositions) {
-      un = _mm256_mul_pd(
-          _mm256_fmadd_pd(_mm256_mul_pd(n1, n1), r1, _mm256_mul_pd(_mm256_mul_pd(n0, n0), r0)), d);
-    } else {
-      un = _mm256_sub_pd(zero, _mm256_fmadd_pd(_mm256_mul_pd(n1, m1), r1,
-                                               _mm256_mul_pd(_mm256_mul_pd(n0, m0), r0)));
+    __m256d un = zero;
+    if constexpr (Dissipative || Track) {
+      if constexpr (RemapsPositions) {
+        un = _mm256_mul_pd(
+            _mm256_fmadd_pd(_mm256_mul_pd(n1, n1), r1, _mm256_mul_pd(_mm256_mul_pd(n0, n0), r0)),
+            d);
+      } else {
+        un = _mm256_sub_pd(zero, _mm256_fmadd_pd(_mm256_mul_pd(n1, m1), r1,
+                                                 _mm256_mul_pd(_mm256_mul_pd(n0, m0), r0)));
+      }
     }
-    __m256d vi0, vi1, vj0, vj1;
-    load(v, fi, vi0, vi1);
-    load(v, se, vj0, vj1);
-    __m256d vn = _mm256_fmadd_pd(n1, _mm256_sub_pd(vi1, vj1),
-                                 _mm256_mul_pd(n0, _mm256_sub_pd(vi0, vj0)));
-    if constexpr (DashpotFull) vn = _mm256_add_pd(vn, un);
-    const __m256d overlap_rate = _mm256_sub_pd(zero, vn);
     const __m256d elastic = _mm256_mul_pd(k, overlap);
-    const __m256d force = _mm256_fmadd_pd(gamma, overlap_rate, elastic);
+    __m256d overlap_rate = zero, force = elastic;
+    if constexpr (Dissipative) {
+      __m256d vi0, vi1, vj0, vj1;
+      load(v, fi, vi0, vi1);
+      load(v, se, vj0, vj1);
+      __m256d vn = _mm256_fmadd_pd(n1, _mm256_sub_pd(vi1, vj1),
+                                   _mm256_mul_pd(n0, _mm256_sub_pd(vi0, vj0)));
+      if constexpr (DashpotFull) vn = _mm256_add_pd(vn, un);
+      overlap_rate = _mm256_sub_pd(zero, vn);
+      force = _mm256_fmadd_pd(gamma, overlap_rate, elastic);
+    }
     const __m256d f = _mm256_mul_pd(on, force);
     const __m256d f0 = _mm256_mul_pd(f, n0), f1 = _mm256_mul_pd(f, n1);
     // row order: (f0, f1) of pair q, then q + 1, ...
@@ -115,9 +122,10 @@ inline avx2_pair_sums linear_pairs_avx2(const double* __restrict x, const double
     _mm256_storeu_pd(out + 2 * q, _mm256_permute2f128_pd(lo, hi, 0x20));
     _mm256_storeu_pd(out + 2 * q + 4, _mm256_permute2f128_pd(lo, hi, 0x31));
     if constexpr (Track) {
-      dashpot = _mm256_fmadd_pd(_mm256_mul_pd(on, _mm256_sub_pd(force, elastic)), overlap_rate,
-                                dashpot);
-      const __m256d box_force = DashpotFull ? f : _mm256_mul_pd(on, elastic);
+      if constexpr (Dissipative)
+        dashpot = _mm256_fmadd_pd(_mm256_mul_pd(on, _mm256_sub_pd(force, elastic)), overlap_rate,
+                                  dashpot);
+      const __m256d box_force = DashpotFull || !Dissipative ? f : _mm256_mul_pd(on, elastic);
       box = _mm256_fnmadd_pd(box_force, un, box);
     }
   }
