@@ -97,8 +97,9 @@ struct system_options {
   /// (the order of the sums), never on the threads.
   int force_partitions = 2;
   /// The explicit AVX2 pair loop where it applies (detail/pair_avx2.hpp: disks, double, the
-  /// linear spring-dashpot law with or without its dashpot, an AVX2 and FMA build); off, the compiler's vectorised loop runs.
-  /// The two agree to rounding; either gives the same bits for any number of threads.
+  /// linear spring-dashpot law with or without its dashpot, an AVX2 and FMA build); off, the
+  /// compiler's vectorised loop runs. The two agree to rounding; either gives the same bits for
+  /// any number of threads.
   bool explicit_simd = true;
 };
 
