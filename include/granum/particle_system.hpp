@@ -47,8 +47,9 @@
 // of a parallel region and share their work out; advance_to, update_neighbors, compute_forces and
 // reduce_contacts open their own region of threads_for(N) threads. step_collective has a
 // contract of its own: begin_step runs first on one thread outside the region, and
-// step_collective is the region's last call (its flows are summed without a barrier, which the
-// region's end supplies), as velocity_verlet does.
+// step_collective is the region's last call (its particle pass ends without a barrier, which the
+// region's end supplies), and close_step(dt) follows the region and sums the step's flows, as
+// velocity_verlet does.
 
 #include <algorithm>
 #include <cmath>
@@ -96,10 +97,10 @@ struct system_options {
   /// partitions out, so at most this many work on the pairs; the results depend on this number
   /// (the order of the sums), never on the threads.
   int force_partitions = 2;
-  /// The explicit AVX2 pair loop where it applies (detail/pair_avx2.hpp: disks, double, the
-  /// linear spring-dashpot law with or without its dashpot, an AVX2 and FMA build); off, the
-  /// compiler's vectorised loop runs. The two agree to rounding; either gives the same bits for
-  /// any number of threads.
+  /// The explicit AVX2 pair loops where they apply (detail/pair_avx2.hpp: disks, double, the
+  /// linear spring-dashpot law with or without its dashpot, an AVX2 and FMA build), in the
+  /// dynamics' pass and the statics'; off, the compiler's vectorised loops run. The two agree to
+  /// rounding; either gives the same bits for any number of threads.
   bool explicit_simd = true;
 };
 
@@ -486,6 +487,7 @@ class particle_system {
   /// list must be rebuilt already. step_collective(p, …) follows, in a parallel region.
   void begin_step(double t, const particles_type& p) {
     move_box(t);
+    flows_pending_ = true;
     if constexpr (checks_skin) {
       allowed_ = search_.allowed_displacement(box_);
       rebuild_ = search_.built_size() != p.size() || !(allowed_ > 0);
@@ -501,7 +503,7 @@ class particle_system {
   /// and drift), is remapped by the box and checked against the list's skin; every thread reads
   /// the checks, and one rebuilds the list if a particle moved too far; the pair pass follows,
   /// then the particle pass, where after(block, begin, end) runs on each block once its forces
-  /// are final; the flows are summed by one thread without a barrier (the region's end waits).
+  /// are final, without a barrier (the region's end waits); close_step(dt) sums the flows.
   template <class Before, class After>
   void step_collective(particles_type& p, Before& before, After& after) {
     const std::size_t n = p.size();
@@ -546,8 +548,13 @@ class particle_system {
     errors_.rethrow();
   }
 
-  /// Adds the flows of the step just taken to the ledger (trapezoid rule).
+  /// Adds the flows of the step just taken to the ledger (trapezoid rule); after a
+  /// step_collective, sums them first.
   void close_step(double dt) noexcept {
+    if (flows_pending_) {
+      options_.track_energy ? sum_flows<true>() : sum_flows<false>();
+      flows_pending_ = false;
+    }
     ledger_.dissipated_dashpot += 0.5 * dt * (previous_flows_.dashpot + flows_.dashpot);
     ledger_.dissipated_background += 0.5 * dt * (previous_flows_.background + flows_.background);
     ledger_.work += 0.5 * dt * (previous_flows_.box + flows_.box);
@@ -589,6 +596,7 @@ class particle_system {
     detail::restore_box_and_search(box_, search_, s, p, [] {});
     ledger_ = s.ledger;
     flows_ = s.flows;
+    flows_pending_ = false;
     previous_flows_ = s.previous_flows;
     prepared_for_ = s.prepared_for;
   }
@@ -773,36 +781,26 @@ class particle_system {
   };
 
   /// Pass 1 on the pairs whose first particle is in block b: the geometry and the law's force
-  /// f_k n_k of every pair and the block's flows. Scatter (one thread): added to F_i and
-  /// subtracted from F_j in increasing k; otherwise written in row order and in column order for
-  /// pass 2, which sums them per particle in the same order. Where the compiler can vectorise the
-  /// pair loop (GRANUM_VECTOR_PAIRS), pair_forces writes the row-order field first, without
-  /// branches, and the forces are distributed from it; otherwise one scalar loop skips the pairs
-  /// apart and distributes at once. Either way one binary runs one arithmetic for any number of
-  /// threads, so that the sums agree to the bit.
+  /// f_k n_k of every pair and the block's flows, into the partition's sums `force` (one
+  /// thread). Where the compiler can vectorise the pair loop (GRANUM_VECTOR_PAIRS), pair_forces
+  /// writes the row-order field first, without branches, and scatter_rows distributes it;
+  /// otherwise one scalar loop skips the pairs apart and adds to F_i and subtracts from F_j in
+  /// increasing k. Either way one binary runs one arithmetic for any number of threads, so that
+  /// the sums agree to the bit.
   template <bool Track, bool DashpotFull>
   void pair_pass(const particles_type& p, std::size_t b, scalar_type* __restrict force,
                  [[maybe_unused]] pair_scratch& scratch) {
+    const std::size_t n = p.size();
+    const auto [begin, end] = block_pairs(n, b);
+#if GRANUM_VECTOR_PAIRS
+    pair_forces<Track, DashpotFull>(p, b, begin, end, scratch);
+    scatter_rows(b, n, begin, scratch.force.data(), force);
+#else
     using S = scalar_type;
     constexpr int D = dimension;
     const auto& table = pairs();
-    const std::size_t n = p.size();
-    const auto [begin, end] = block_pairs(n, b);
     const std::uint32_t* first = table.first();
     const std::uint32_t* second = table.second();
-#if GRANUM_VECTOR_PAIRS
-    pair_forces<Track, DashpotFull>(p, b, begin, end, scratch);
-    const S* __restrict row_force = scratch.force.data();
-    for (std::size_t k = begin; k < end; ++k) {
-      // i's components, then j's, through pointers to each particle's D-vector (adjacent
-      // components to the compiler, which then loads and stores each vector at once)
-      S* __restrict force_i = force + std::size_t(first[k]) * D;
-      S* __restrict force_j = force + std::size_t(second[k]) * D;
-      const S* fk = row_force + (k - begin) * D;
-      for (int a = 0; a < D; ++a) force_i[a] += fk[a];
-      for (int a = 0; a < D; ++a) force_j[a] -= fk[a];
-    }
-#else
     const double* x = p.positions().data()->data();
     const S* v = p.velocities().data()->data();
     const S* radius = p.radii().data();
@@ -969,8 +967,10 @@ class particle_system {
   }
 #endif
 
-  /// Pass 2 on particle block b: F_i = the partitions' sums of pass 1 added in partition order
-  /// (partition 0 is p.forces() itself), then background friction.
+  /// Pass 2 on particle block b: F_i = the partitions' sums of pass 1 added in partition order,
+  /// then background friction. The pass clears what it read, so that the partitions' sums are
+  /// zero when the next pass 1 starts: the thread that reads a particle's sums also clears them,
+  /// and no thread writes a whole array of them.
   template <bool Track, bool AffineFriction>
   void particle_pass(particles_type& p, std::size_t b, std::size_t partitions) {
     using S = scalar_type;
@@ -981,9 +981,14 @@ class particle_system {
     double background = 0;
     for (std::size_t i = begin; i < end; ++i) {
       S sum[D];
-      for (int a = 0; a < D; ++a) sum[a] = force[i * D + a];
-      for (std::size_t c = 1; c < partitions; ++c)
-        for (int a = 0; a < D; ++a) sum[a] += partial_force_[c - 1][i * D + a];
+      S* __restrict first_partial = partial_force_[0].data() + i * D;
+      for (int a = 0; a < D; ++a) sum[a] = first_partial[a];
+      for (int a = 0; a < D; ++a) first_partial[a] = S(0);
+      for (std::size_t c = 1; c < partitions; ++c) {
+        S* __restrict partial = partial_force_[c].data() + i * D;
+        for (int a = 0; a < D; ++a) sum[a] += partial[a];
+        for (int a = 0; a < D; ++a) partial[a] = S(0);
+      }
       if constexpr (Damping::enabled) {
         const S gamma = damping_.coefficient;
         const S* vi = p.velocities()[i].data();
@@ -1014,10 +1019,10 @@ class particle_system {
     const std::size_t blocks = detail::block_count(n, particle_block);
     const std::size_t partitions = partition_count(blocks);
     if (!buffers_ready) errors_.single([&] { resize_buffers(n); });
-    // pass 1 by partition: its blocks in order, scattered into the partition's own forces
+    // pass 1 by partition: its blocks in order, scattered into the partition's own sums (zero
+    // here: resize_buffers sets them, each particle pass clears them)
     auto partition = [&](std::size_t c) {
-      scalar_type* force = c == 0 ? p.forces().data()->data() : partial_force_[c - 1].data();
-      std::fill(force, force + n * std::size_t(dimension), scalar_type(0));
+      scalar_type* force = partial_force_[c].data();
       for (std::size_t b = c * blocks / partitions; b < (c + 1) * blocks / partitions; ++b)
         pair_pass<Track, DashpotFull>(p, b, force, scratch_[c]);
     };
@@ -1030,23 +1035,32 @@ class particle_system {
       for (std::size_t b = 0; b < blocks; ++b) finish(b);
     } else {
       detail::for_blocks(partitions, partition);
-      detail::for_blocks(blocks, finish);
+      // the last call of a region needs no barrier after it: the region's end waits
+      last_in_region ? detail::for_blocks_nowait(blocks, finish)
+                     : detail::for_blocks(blocks, finish);
     }
-    auto sum_flows = [&] {
-      energy_flows flows;
-      bool excessive = false;
-      for (std::size_t b = 0; b < blocks; ++b) {
-        flows.dashpot += block_dashpot_[b];
-        flows.box += block_box_[b];
-        flows.background += block_background_[b];
-        excessive = excessive || block_excessive_[b];
-      }
-      if constexpr (!Track) flows = energy_flows{};
-      flows.excessive_overlap = excessive;
-      flows_ = flows;
-    };
-    // the last call of a region needs no barrier after it: the region's end waits
-    last_in_region ? detail::single_nowait(sum_flows) : errors_.single(sum_flows);
+    // the last call of a region (step_collective's) leaves the sum to close_step, after it
+    if (!last_in_region)
+      errors_.single([&] {
+        sum_flows<Track>();
+        flows_pending_ = false;
+      });
+  }
+
+  /// The flows of the last evaluation from the blocks' sums, in block order.
+  template <bool Track>
+  void sum_flows() noexcept {
+    energy_flows flows;
+    bool excessive = false;
+    for (std::size_t b = 0; b < block_dashpot_.size(); ++b) {
+      flows.dashpot += block_dashpot_[b];
+      flows.box += block_box_[b];
+      flows.background += block_background_[b];
+      excessive = excessive || block_excessive_[b];
+    }
+    if constexpr (!Track) flows = energy_flows{};
+    flows.excessive_overlap = excessive;
+    flows_ = flows;
   }
 
 #if GRANUM_VECTOR_PAIRS
@@ -1079,12 +1093,28 @@ class particle_system {
     const Law law = law_;
     double force_sum = 0, virial = 0, relative = 0;
     int touching = 0;
+    std::size_t start = begin;
+#if GRANUM_PAIR_AVX2 && GRANUM_PAIR_SIMD
+    if constexpr (avx2_pairs) {
+      // the seed's case in AVX2 (detail/pair_avx2.hpp); the remainder of the block below
+      if (options_.explicit_simd) {
+        const auto avx2 = detail::linear_static_pairs_avx2<Forces, Energy>(
+            x, radius, first + begin, second + begin, end - begin, frame.l, frame.inverse_l,
+            law.normal_stiffness, pair_force, pair_energy);
+        force_sum = avx2.force_sum;
+        virial = avx2.virial;
+        relative = avx2.relative_overlap;
+        touching = int(avx2.touching);
+        start = begin + avx2.pairs;
+      }
+    }
+#endif
 #if GRANUM_PAIR_SIMD
 #pragma omp simd reduction(+ : force_sum, virial, touching) reduction(max : relative)
 #else
     GRANUM_IVDEP
 #endif
-    for (std::size_t k = begin; k < end; ++k) {
+    for (std::size_t k = start; k < end; ++k) {
       const std::size_t i = first[k], j = second[k];
       const auto g = nearest_pair_geometry<double, D>(x, i, j, frame.l, frame.inverse_l,
                                                       double(radius[i]), double(radius[j]));
@@ -1102,18 +1132,11 @@ class particle_system {
       }
       if constexpr (Energy) pair_energy[k - begin] = on * double(law.energy(c));
     }
+    if constexpr (Forces) scatter_rows(b, n, begin, pair_force, force);
     double energy = 0, compensation = 0;
-    for (std::size_t k = begin; k < end; ++k) {
-      if constexpr (Forces) {
-        // i's components, then j's, through pointers to each particle's D-vector
-        double* __restrict force_i = force + std::size_t(first[k]) * D;
-        double* __restrict force_j = force + std::size_t(second[k]) * D;
-        const double* fk = pair_force + (k - begin) * D;
-        for (int a = 0; a < D; ++a) force_i[a] += fk[a];
-        for (int a = 0; a < D; ++a) force_j[a] -= fk[a];
-      }
-      if constexpr (Energy) detail::add_compensated(energy, compensation, pair_energy[k - begin]);
-    }
+    if constexpr (Energy)
+      for (std::size_t k = begin; k < end; ++k)
+        detail::add_compensated(energy, compensation, pair_energy[k - begin]);
     sums = {energy, compensation, force_sum, virial, relative, std::size_t(touching)};
   }
 
@@ -1131,24 +1154,27 @@ class particle_system {
     }
     static_blocks_.assign(blocks, static_block{});
     if constexpr (Forces) {
-      static_partial_.resize(partitions - 1);
-      for (auto& f : static_partial_) f.resize(n * std::size_t(dimension));
+      // each partition's sums, zero between evaluations (finish clears what it reads)
+      const std::size_t size = n * std::size_t(dimension);
+      if (static_partial_.size() != partitions || static_partial_.front().size() != size)
+        static_partial_.assign(partitions, std::vector<double>(size, 0.0));
     }
     auto partition = [&](std::size_t c) {
       double* target = nullptr;
-      if constexpr (Forces) {
-        target = c == 0 ? force : static_partial_[c - 1].data();
-        std::fill(target, target + n * std::size_t(dimension), 0.0);
-      }
+      if constexpr (Forces) target = static_partial_[c].data();
       for (std::size_t b = c * blocks / partitions; b < (c + 1) * blocks / partitions; ++b)
         static_pair_pass<Forces, Energy>(p, b, target, static_scratch_[c], static_blocks_[b]);
     };
     auto finish = [&](std::size_t b) {
       const std::size_t begin = b * particle_block * dimension;
       const std::size_t end = std::min(n, (b + 1) * particle_block) * dimension;
+      double* __restrict first = static_partial_[0].data();
+      for (std::size_t m = begin; m < end; ++m) force[m] = first[m];
+      std::fill(first + begin, first + end, 0.0);
       for (std::size_t c = 1; c < partitions; ++c) {
-        const double* __restrict partial = static_partial_[c - 1].data();
+        double* __restrict partial = static_partial_[c].data();
         for (std::size_t m = begin; m < end; ++m) force[m] += partial[m];
+        std::fill(partial + begin, partial + end, 0.0);
       }
     };
     detail::parallel_region(threads_for(n), [&] {
@@ -1176,6 +1202,47 @@ class particle_system {
   }
 #endif
 
+  /// Scatters block b's pair forces f_k n_k (row order from pair `begin` of the table, D per
+  /// pair) into force: + onto the first particle, − onto the second. Row by row: a particle's
+  /// row is summed in registers and added to it once, so that only the second particles' forces
+  /// are read and written per pair.
+  template <class S>
+  void scatter_rows(std::size_t b, std::size_t n, std::size_t begin, const S* __restrict pair_force,
+                    S* __restrict force) const noexcept {
+    constexpr int D = dimension;
+    const std::uint32_t* __restrict rows = pairs().row_offsets().data();
+    const std::uint32_t* __restrict second = pairs().second();
+    const std::size_t last = std::min(n, (b + 1) * particle_block);
+#if GRANUM_PAIR_AVX2
+    if constexpr (D == 2 && std::is_same_v<S, double>) {
+      // a particle's two components as one vector (the compiler keeps them scalar)
+      for (std::size_t i = b * particle_block; i < last; ++i) {
+        __m128d sum = _mm_setzero_pd();
+        for (std::size_t k = rows[i]; k < rows[i + 1]; ++k) {
+          const __m128d fk = _mm_loadu_pd(pair_force + (k - begin) * 2);
+          double* force_j = force + std::size_t(second[k]) * 2;
+          sum = _mm_add_pd(sum, fk);
+          _mm_storeu_pd(force_j, _mm_sub_pd(_mm_loadu_pd(force_j), fk));
+        }
+        _mm_storeu_pd(force + i * 2, _mm_add_pd(_mm_loadu_pd(force + i * 2), sum));
+      }
+      return;
+    }
+#endif
+    for (std::size_t i = b * particle_block; i < last; ++i) {
+      S sum[D] = {};
+      for (std::size_t k = rows[i]; k < rows[i + 1]; ++k) {
+        // through a pointer to j's D-vector: adjacent components to the compiler, which then
+        // loads and stores the vector at once
+        S* __restrict force_j = force + std::size_t(second[k]) * D;
+        const S* fk = pair_force + (k - begin) * D;
+        for (int a = 0; a < D; ++a) sum[a] += fk[a];
+        for (int a = 0; a < D; ++a) force_j[a] -= fk[a];
+      }
+      for (int a = 0; a < D; ++a) force[i * D + a] += sum[a];
+    }
+  }
+
   /// The pairs [begin, end) of the table whose first particle is in block b (n particles).
   std::pair<std::size_t, std::size_t> block_pairs(std::size_t n, std::size_t b) const noexcept {
     const std::uint32_t* rows = pairs().row_offsets().data();
@@ -1202,6 +1269,7 @@ class particle_system {
   bool buffers_fit(std::size_t n) const {
     const std::size_t blocks = detail::block_count(n, particle_block);
     if (block_dashpot_.size() != blocks || scratch_.size() != partition_count(blocks)) return false;
+    if (partial_force_.size() != partition_count(blocks)) return false;
     for (const auto& f : partial_force_)
       if (f.size() != n * std::size_t(dimension)) return false;
 #if GRANUM_VECTOR_PAIRS
@@ -1227,8 +1295,8 @@ class particle_system {
 #endif
     }
 #endif
-    partial_force_.resize(partition_count(blocks) - 1);
-    for (auto& f : partial_force_) f.resize(n * std::size_t(dimension));
+    partial_force_.resize(partition_count(blocks));
+    for (auto& f : partial_force_) f.assign(n * std::size_t(dimension), scalar_type(0));
     block_dashpot_.assign(blocks, 0.0);
     block_box_.assign(blocks, 0.0);
     block_excessive_.assign(blocks, 0);
@@ -1248,15 +1316,16 @@ class particle_system {
   vec<double, dimension> ratio_ = vec<double, dimension>::Ones();
   double allowed_ = 0;
   bool rebuild_ = false;
+  bool flows_pending_ = false;  // a step_collective's flows, summed by close_step
   std::vector<char> moved_;
   std::vector<pair_scratch> scratch_;  // one per partition
-  std::vector<std::vector<scalar_type>> partial_force_;
+  std::vector<std::vector<scalar_type>> partial_force_;  // one per partition, zero between passes
   std::vector<double> block_dashpot_, block_box_, block_background_;
   std::vector<char> block_excessive_;
 #if GRANUM_VECTOR_PAIRS
   // the statics' pass (static_forces)
   std::vector<static_scratch> static_scratch_;  // one per partition
-  std::vector<std::vector<double>> static_partial_;
+  std::vector<std::vector<double>> static_partial_;  // one per partition, zero between passes
   std::vector<static_block> static_blocks_;
 #endif
 };

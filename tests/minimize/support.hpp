@@ -23,9 +23,11 @@ struct scene {
 
 /// A periodic box of the seed's harmonic law (dashpot `damping`, statics ignore it), Verlet list.
 template <int D>
-auto periodic_system(const vec<double, D>& lengths, double damping = 0.0) {
+auto periodic_system(const vec<double, D>& lengths, double damping = 0.0,
+                     const system_options& options = {}) {
   return granum::particle_system(contact::linear_spring_dashpot<double>(stiffness, damping),
-                                 boundary::periodic_box<D>(lengths), neighbor::verlet_list<D>{});
+                                 boundary::periodic_box<D>(lengths), neighbor::verlet_list<D>{},
+                                 damping::no_background_friction{}, options);
 }
 
 /// n particles of radii uniform in [r_min, r_max] at uniformly random positions in a cube of

@@ -347,6 +347,69 @@ void check_threaded_statics(double phi) {
   CHECK(scalar.mean_contact_force() == doctest::Approx(one.mean_force).epsilon(1e-13));
 }
 
+TEST_CASE("the explicit AVX2 statics pass gives the compiler's forces, energy and sums") {
+  // a compressed random packing (overlaps up to a few %) and a box at a strain: images in use
+  const auto s = testing::random_disks<2>(700, 0.9, 43);
+  struct outcome {
+    std::vector<double> force;
+    decltype(make_system<2>({}))::static_sums sums;
+    double energy_alone;
+    gm::minimize_result relaxed;
+    double relaxed_energy;
+  };
+  // a start for FIRE near a minimum, so that both forms relax into the same basin
+  auto near_minimum = s.p;
+  {
+    auto sys = testing::periodic_system<2>(s.lengths);
+    REQUIRE(
+        gm::minimize(sys, near_minimum, gm::fire{}, gm::convergence::relative(1e-10)).converged());
+    testing::jitter<2>(near_minimum, s.lengths, 1e-5 * testing::min_radius, 5);
+  }
+  auto run = [&](bool simd) {
+    system_options o;
+    o.explicit_simd = simd;
+    auto sys = testing::periodic_system<2>(s.lengths, 0.0, o);
+    auto p = s.p;
+    sys.prepare(p);
+    outcome out;
+    out.force.assign(2 * p.size(), 0.0);
+    out.sums = sys.template static_forces<true>(p, out.force.data());
+    out.energy_alone = sys.static_energy(p);
+    auto q = near_minimum;
+    auto relaxing = testing::periodic_system<2>(s.lengths, 0.0, o);
+    out.relaxed = gm::minimize(relaxing, q, gm::fire{}, gm::convergence::relative(1e-10));
+    gm::landscape<decltype(relaxing)> l(relaxing, q, false);
+    l.evaluate();
+    out.relaxed_energy = l.energy();
+    return out;
+  };
+  using sys_type = decltype(make_system<2>({}));
+  MESSAGE("explicit AVX2 statics pass in this build: " << std::string(sys_type::avx2_pairs ? "yes"
+                                                                                           : "no"));
+  const outcome simd = run(true), plain = run(false);
+  REQUIRE(plain.sums.contacts > 700);
+  CHECK(simd.sums.contacts == plain.sums.contacts);
+  double largest = 0, difference = 0;
+  for (std::size_t m = 0; m < plain.force.size(); ++m) {
+    largest = std::max(largest, std::abs(plain.force[m]));
+    difference = std::max(difference, std::abs(simd.force[m] - plain.force[m]));
+  }
+  REQUIRE(largest > 0);
+  CHECK(difference <= 1e-12 * largest);
+  CHECK(simd.sums.energy == doctest::Approx(plain.sums.energy).epsilon(1e-13));
+  CHECK(simd.sums.force_sum == doctest::Approx(plain.sums.force_sum).epsilon(1e-13));
+  CHECK(simd.sums.virial == doctest::Approx(plain.sums.virial).epsilon(1e-13));
+  CHECK(simd.sums.relative_overlap == doctest::Approx(plain.sums.relative_overlap).epsilon(1e-13));
+  CHECK(plain.sums.relative_overlap > 0.01);
+  // the energy without the forces is the same bits as with them, in either form
+  CHECK(simd.energy_alone == simd.sums.energy);
+  CHECK(plain.energy_alone == plain.sums.energy);
+  // FIRE through either form reaches the same minimum
+  CHECK(simd.relaxed.converged());
+  CHECK(plain.relaxed.converged());
+  CHECK(simd.relaxed_energy == doctest::Approx(plain.relaxed_energy).epsilon(1e-12));
+}
+
 TEST_CASE("statics through the kernel: the same bits on 1, 2 and 3 threads, 2D and 3D") {
   check_threaded_statics<2>(0.88);
   check_threaded_statics<3>(0.68);

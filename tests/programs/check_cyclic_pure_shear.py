@@ -147,8 +147,11 @@ def main():
     fit_program = os.path.join(os.path.dirname(program), "fit_constitutive_model")
     if os.path.exists(fit_program):
         fit_dir = os.path.join(scratch, "fit")
+        # the loops of 200 disks leave some parameters nearly unidentified: the misfit settles
+        # within the default 400 evaluations per start, the test of a relative chi2 reduction
+        # below ftol may take longer
         r = run(fit_program, "--trace", os.path.join(out, "trace.csv"), "--points-per-cycle",
-                str(samples), "--output", fit_dir, "--no-plot")
+                str(samples), "--output", fit_dir, "--no-plot", "--max-evaluations", "1500")
         fit = json.load(open(os.path.join(fit_dir, "fit.json"))) if r.returncode == 0 else {}
         check(fit.get("converged") is True, "the model fit to the particle trace converges")
         if fit:
@@ -363,7 +366,13 @@ def main():
               f"uniform and physical masses reach one minimum on an elastic step "
               f"(E {e_light:.12g} and {e_heavy:.12g} J)")
     moduli = json.load(open(os.path.join(static, "moduli.json")))
-    check(moduli["bulk_modulus_B"] > moduli["shear_modulus_G"] > 0, "moduli.json: B > G > 0")
+    # relaxation only lowers a modulus (the non-affine part subtracts Xi^T H^+ Xi >= 0); the
+    # relaxed G of a small packing may be negative where the state nears a plastic event
+    check(moduli["affine_bulk_modulus_B"] >= moduli["bulk_modulus_B"] > 0
+          and moduli["affine_shear_modulus_G"] >= moduli["shear_modulus_G"]
+          and math.isfinite(moduli["shear_modulus_G"]),
+          f"moduli.json: B_affine >= B > 0, G_affine >= G (B {moduli['bulk_modulus_B']:.4g}, "
+          f"G {moduli['shear_modulus_G']:.4g} N/m)")
 
     # bad flags and bad files: non-zero, a message, nothing written
     bad_file = os.path.join(scratch, "bad.csv")

@@ -85,11 +85,11 @@ void for_blocks(std::size_t blocks, Fn&& fn) {
   for (std::size_t b = 0; b < blocks; ++b) fn(b);
 }
 
-/// Runs fn on one thread of the team, the others going on without waiting (fn must not throw).
+/// for_blocks without the barrier at its end: for the last loop of a region, whose end waits.
 template <class Fn>
-void single_nowait(Fn&& fn) {
-  GRANUM_PRAGMA(omp single nowait)
-  fn();
+void for_blocks_nowait(std::size_t blocks, Fn&& fn) {
+  GRANUM_PRAGMA(omp for schedule(static) nowait)
+  for (std::size_t b = 0; b < blocks; ++b) fn(b);
 }
 
 /// Number of blocks of `block` items that cover n items.
