@@ -347,6 +347,7 @@ void check_threaded_statics(double phi) {
   CHECK(scalar.mean_contact_force() == doctest::Approx(one.mean_force).epsilon(1e-13));
 }
 
+#if GRANUM_VECTOR_PAIRS
 TEST_CASE("the explicit AVX2 statics pass gives the compiler's forces, energy and sums") {
   // a compressed random packing (overlaps up to a few %) and a box at a strain: images in use
   const auto s = testing::random_disks<2>(700, 0.9, 43);
@@ -409,6 +410,7 @@ TEST_CASE("the explicit AVX2 statics pass gives the compiler's forces, energy an
   CHECK(plain.relaxed.converged());
   CHECK(simd.relaxed_energy == doctest::Approx(plain.relaxed_energy).epsilon(1e-12));
 }
+#endif
 
 TEST_CASE("statics through the kernel: the same bits on 1, 2 and 3 threads, 2D and 3D") {
   check_threaded_statics<2>(0.88);
