@@ -498,7 +498,7 @@ class particle_system {
     if (pairs().particles() == p.size() && !buffers_fit(p.size())) resize_buffers(p.size());
   }
 
-  /// The rest of the step begun by begin_step(t), collective, with three synchronisation points
+  /// The rest of the step begun by begin_step(t), collective, with two barriers
   /// while the list holds: each particle block runs before(block, begin, end) (the stepper's kick
   /// and drift), is remapped by the box and checked against the list's skin; every thread reads
   /// the checks, and one rebuilds the list if a particle moved too far; the pair pass follows,
