@@ -199,6 +199,28 @@ void step(benchmark::State& state) {
   state.counters["builds"] = double(sys.search().rebuild_count());
 }
 
+#if GRANUM_VECTOR_PAIRS
+/// One evaluation of the statics' forces (particle_system::static_forces: the conservative forces
+/// and their sums, the energy left out, as FIRE's iteration asks) on the seed packing, with the
+/// explicit AVX2 pass (simd:1) or the compiler's loop (simd:0), on range(1) threads.
+void static_forces(benchmark::State& state) {
+  const auto& pk = packing_of<double, 2>(state.range(0));
+  auto p = pk.particles;
+  auto sys = seed_system(pk, seed_law<double, 2>(), damping::background_friction<double>(0.0294),
+                         false, int(state.range(1)), {}, state.range(2) != 0);
+  sys.prepare(p);
+  std::vector<double> force(2 * p.size());
+  for (auto _ : state) {
+    const auto sums = sys.static_forces<false>(p, force.data());
+    benchmark::DoNotOptimize(sums.force_sum);
+    benchmark::DoNotOptimize(force.data());
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
+  state.counters["threads"] = sys.threads_for(p.size());
+  state.counters["pairs"] = double(sys.pairs().size());
+}
+#endif
+
 /// The frictional step (frictional_system: Coulomb friction, rotation; serial) on the same packing
 /// and shear, μ = 0.5, k_t = 2/7 k_n, γ_t = γ_n: what friction costs against step<S, D>.
 template <class S, int D>
@@ -403,6 +425,12 @@ BENCHMARK(forces_skin)
     ->ArgsProduct({{seed_n}, {5, 10, 15, 25}})
     ->ArgNames({"N", "skin_percent"})
     ->UseRealTime();
+#if GRANUM_VECTOR_PAIRS
+BENCHMARK(static_forces)
+    ->ArgsProduct({{seed_n}, {1, 2}, {0, 1}})
+    ->ArgNames({"N", "threads", "simd"})
+    ->UseRealTime();
+#endif
 BENCHMARK(list_build<2>)->Arg(seed_n)->ArgName("N")->UseRealTime();
 BENCHMARK(list_build<3>)->Arg(seed_n)->ArgName("N")->UseRealTime();
 BENCHMARK(step<double, 2>)
