@@ -967,8 +967,10 @@ class particle_system {
   }
 #endif
 
-  /// Pass 2 on particle block b: F_i = the partitions' sums of pass 1 added in partition order
-  /// (and cleared: take_partition_sums), then background friction.
+  /// Pass 2 on particle block b: F_i = the partitions' sums of pass 1 added in partition order,
+  /// then background friction. The pass clears what it read, so that the partitions' sums are
+  /// zero when the next pass 1 starts: the thread that reads a particle's sums also clears them,
+  /// and no thread writes a whole array of them.
   template <bool Track, bool AffineFriction>
   void particle_pass(particles_type& p, std::size_t b, std::size_t partitions) {
     using S = scalar_type;
@@ -976,9 +978,17 @@ class particle_system {
     const std::size_t n = p.size();
     const std::size_t begin = b * particle_block, end = std::min(n, begin + particle_block);
     S* __restrict force = p.forces().data()->data();
-    take_partition_sums(partial_force_, partitions, begin * D, end * D, force);
     double background = 0;
     for (std::size_t i = begin; i < end; ++i) {
+      S sum[D];
+      S* __restrict first_partial = partial_force_[0].data() + i * D;
+      for (int a = 0; a < D; ++a) sum[a] = first_partial[a];
+      for (int a = 0; a < D; ++a) first_partial[a] = S(0);
+      for (std::size_t c = 1; c < partitions; ++c) {
+        S* __restrict partial = partial_force_[c].data() + i * D;
+        for (int a = 0; a < D; ++a) sum[a] += partial[a];
+        for (int a = 0; a < D; ++a) partial[a] = S(0);
+      }
       if constexpr (Damping::enabled) {
         const S gamma = damping_.coefficient;
         const S* vi = p.velocities()[i].data();
@@ -993,29 +1003,14 @@ class particle_system {
         }
         double power = 0;
         for (int a = 0; a < D; ++a) {
-          force[i * D + a] -= detail::rounded(gamma * relative[a]);
+          sum[a] -= detail::rounded(gamma * relative[a]);
           power += double(detail::rounded(gamma * vi[a] * relative[a]));
         }
         if constexpr (Track) background += power;
       }
+      for (int a = 0; a < D; ++a) force[i * D + a] = sum[a];
     }
     block_background_[b] = background;
-  }
-
-  /// out[m] = the partitions' sums at m added in partition order, for m in [begin, end), and
-  /// those sums cleared: the thread that reads them clears them, so that they are zero when the
-  /// next pass 1 starts and no thread writes a whole array of them.
-  template <class T>
-  static void take_partition_sums(std::vector<std::vector<T>>& sums, std::size_t partitions,
-                                  std::size_t begin, std::size_t end, T* __restrict out) noexcept {
-    T* __restrict first = sums[0].data();
-    for (std::size_t m = begin; m < end; ++m) out[m] = first[m];
-    std::fill(first + begin, first + end, T(0));
-    for (std::size_t c = 1; c < partitions; ++c) {
-      T* __restrict partial = sums[c].data();
-      for (std::size_t m = begin; m < end; ++m) out[m] += partial[m];
-      std::fill(partial + begin, partial + end, T(0));
-    }
   }
 
   template <bool Track, bool DashpotFull, bool AffineFriction, class After>
@@ -1171,8 +1166,16 @@ class particle_system {
         static_pair_pass<Forces, Energy>(p, b, target, static_scratch_[c], static_blocks_[b]);
     };
     auto finish = [&](std::size_t b) {
-      take_partition_sums(static_partial_, partitions, b * particle_block * dimension,
-                          std::min(n, (b + 1) * particle_block) * dimension, force);
+      const std::size_t begin = b * particle_block * dimension;
+      const std::size_t end = std::min(n, (b + 1) * particle_block) * dimension;
+      double* __restrict first = static_partial_[0].data();
+      for (std::size_t m = begin; m < end; ++m) force[m] = first[m];
+      std::fill(first + begin, first + end, 0.0);
+      for (std::size_t c = 1; c < partitions; ++c) {
+        double* __restrict partial = static_partial_[c].data();
+        for (std::size_t m = begin; m < end; ++m) force[m] += partial[m];
+        std::fill(partial + begin, partial + end, 0.0);
+      }
     };
     detail::parallel_region(threads_for(n), [&] {
       if (detail::team_size() == 1) {
