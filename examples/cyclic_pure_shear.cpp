@@ -55,7 +55,7 @@ struct config {
   double skin = 0.05;
   std::size_t samples_per_cycle = 80, strain_steps_per_cycle = 80, vtk_every = 0,
               contacts_every = 0, checkpoint_every = 0;
-  std::string restart, preconditioner = "block_jacobi", warm_start = "off";
+  std::string restart, preconditioner = "block_jacobi", warm_start = "off", recall_cycles = "on";
   std::string fire_masses = "solver";  // FIRE's masses: the solver's default, uniform, physical
   // friction (--friction): μ < 0 is a frictionless run; k_t = ratio k_n, γ_t = ratio γ_n
   double friction = -1, tangential_stiffness_ratio = 2.0 / 7.0, tangential_damping_ratio = 1.0;
@@ -93,9 +93,15 @@ struct seed_study_preset {
 /// Flags added after checkpoints existed whose defaults keep the older behaviour: frictionless,
 /// L_z fixed in 3D (plane strain), no preset, the preparation's compression rate.
 /// (--fire-masses: only where no FIRE minimisation runs; parse() says where it does.)
-constexpr std::array<std::string_view, 7> flags_keeping_older_runs = {
-    "--seed-study", "--friction", "--tangential-stiffness-ratio", "--tangential-damping-ratio",
-    "--third-axis", "--compression-inertial-number", "--fire-masses"};
+constexpr std::array<std::string_view, 8> flags_keeping_older_runs = {
+    "--seed-study",
+    "--friction",
+    "--tangential-stiffness-ratio",
+    "--tangential-damping-ratio",
+    "--third-axis",
+    "--compression-inertial-number",
+    "--fire-masses",
+    "--recall-cycles"};
 
 /// The static solver of --solver, with --preconditioner and --fire-masses applied.
 minimize::any_minimizer static_solver(const config& c) {
@@ -191,6 +197,10 @@ config parse(int argc, char** argv) {
             "static solvers with Newton steps: preconditioner of the inner CG");
   cl.choice("--warm-start", c.warm_start, {"on", "off"},
             "static solvers: start each strain step from the previous step's non-affine response");
+  cl.choice("--recall-cycles", c.recall_cycles, {"on", "off"},
+            "static solvers, frictionless: a strain step whose predecessor returned to its "
+            "minimum of the last cycle starts from its own minimum of the last cycle (a limit "
+            "cycle then costs next to nothing; docs/minimize.md)");
   cl.choice("--fire-masses", c.fire_masses, {"solver", "uniform", "physical"},
             "static solvers with FIRE steps (fire, fire2, fire-newton): the masses of FIRE's "
             "dynamics; solver: uniform for fire and fire-newton, the particles' for fire2 (as "
@@ -240,6 +250,10 @@ config parse(int argc, char** argv) {
   if (c.solver == "fire" || c.solver == "fire-newton")
     for (auto& [flag, value] : c.flag_defaults)
       if (flag == "--fire-masses") value = "physical";
+  // before --recall-cycles, every strain step started from the affine map: a checkpoint without
+  // the flag resumes only with --recall-cycles off
+  for (auto& [flag, value] : c.flag_defaults)
+    if (flag == "--recall-cycles") value = "off";
   if (c.seed_study) {  // before the flags are recorded, so that a restart checks the preset's
     for (const std::string flag : seed_study_flags)
       if (cl.given(flag)) c.preset_overrides.push_back(flag);
@@ -382,7 +396,7 @@ struct cost_estimate {
     else if (statics)
       std::snprintf(line, sizeof line,
                     "cost estimate: %zu minimisations of %zu particles, about %s at %.3g s each "
-                    "(one strain step timed)",
+                    "(one strain step timed; steps recalled from a limit cycle cost far less)",
                     steps, particles, duration_text(seconds()).c_str(),
                     timed_seconds / double(timed_steps));
     else
@@ -570,9 +584,9 @@ int run(const config& c) {
       return quasi_static<minimize::fire2>{steps_per_cycle, relax,
                                            convergence::relative(c.tolerance)};
     } else {
-      return quasi_static<minimize::any_minimizer>{steps_per_cycle, static_solver(c),
-                                                   convergence::relative(c.tolerance), false,
-                                                   c.warm_start == "on"};
+      return quasi_static<minimize::any_minimizer>{
+          steps_per_cycle, static_solver(c),     convergence::relative(c.tolerance),
+          false,           c.warm_start == "on", c.recall_cycles == "on"};
     }
   };
 
@@ -698,6 +712,7 @@ int run(const config& c) {
     auto solver = static_solver(c);
     const minimize::fire_parameters* fp = minimize::fire_parameters_of(solver);
     params["fire_masses"] = fp ? minimize::to_string(fp->masses) : "none";
+    params["recall_cycles"] = c.frictional() ? "off" : c.recall_cycles;
   }
   if (c.seed_study)
     summary["preset"] = {{"name", "seed-study"},

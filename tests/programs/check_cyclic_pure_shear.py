@@ -332,6 +332,13 @@ def main():
     costs = rows(os.path.join(static, "solver_steps.csv"))
     check(len(costs) == 2 * 20 + 1 and all(c["status"] == "converged" for c in costs),
           "solver_steps.csv: one converged minimisation per strain step")
+    # recalled cycles (on by default): the first cycle keeps its minima and recalls none; from
+    # the second, each step says how far its minimum lies from its phase's last one
+    check(static_summary["parameters"].get("recall_cycles") == "on"
+          and all(c["recalled"] == "0" and c["cycle_distance"] == "" for c in costs[:20])
+          and all(c["recalled"] in ("0", "1") and float(c["cycle_distance"]) >= 0
+                  for c in costs[20:]),
+          "solver_steps.csv: recalled and cycle_distance per step; the first cycle recalls none")
     check("seconds_per_strain_step" in static_summary.get("cost_estimate", {}),
           "a static run of 41 minimisations is timed beforehand")
     single = os.path.join(scratch, "static_single")

@@ -8,6 +8,7 @@
 // quasi-static driver also shows it the minimisation of the strain step (step_info::relaxation).
 
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -69,6 +70,12 @@ struct step_info {
   std::size_t total_steps = 0;      ///< steps the run is asked for
   /// The minimisation of this strain step (quasi-static runs); null in dynamics.
   const minimize_result* relaxation = nullptr;
+  /// Quasi-static runs that recall their cycles: whether this step started from the minimum of
+  /// the same phase a cycle earlier, and how far its minimum lies from that one (the largest
+  /// displacement of a particle in contact, the contact network's translation removed, over the
+  /// smallest radius; NaN where no minimum of that phase was kept).
+  bool recalled = false;
+  double cycle_distance = std::numeric_limits<double>::quiet_NaN();
 
   bool quasi_static() const noexcept { return relaxation != nullptr; }
   /// Whether this observation is the state at the start of a cycle.

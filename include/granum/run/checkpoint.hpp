@@ -20,9 +20,10 @@
 // load_output_lengths (which cuts every file back), restore_accumulated into the observers, and
 // call run_cycles with the restored state: it does not prepare the system again.
 
+#include <cmath>
 #include <csignal>
-#include <filesystem>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <utility>
@@ -43,6 +44,16 @@ inline void save_run_state(io::checkpoint& c, const run_state& s) {
                               s.force_evaluations, s.hessian_vector_products, s.failed_steps});
   c.put_value<double>("run.state.start_time", s.start_time);
   c.put_text("run.state.first_failure", s.first_failure);
+  const cycle_minima& m = s.minima;
+  if (m.empty()) return;
+  c.put_array<std::uint64_t>(
+      "run.state.minima.counters",
+      {m.phases, m.particles, std::uint64_t(m.dimension), std::uint64_t(m.repeated)});
+  c.put_array<double>("run.state.minima.positions", m.positions);
+  c.put_array<double>("run.state.minima.lengths", m.lengths);
+  c.put_array<std::uint64_t>("run.state.minima.contacts", m.contacts);
+  c.put_array<std::int8_t>("run.state.minima.kept", m.kept);
+  c.put_array<double>("run.state.minima.drift", m.drift);
 }
 
 /// The run_state save_run_state saved; refuses an unknown phase or counters that contradict it.
@@ -65,6 +76,29 @@ inline run_state load_run_state(const io::checkpoint& c) {
   if (!std::isfinite(s.start_time))
     c.refuse_section("run.state.start_time", "is not finite");
   s.first_failure = c.text("run.state.first_failure");
+  if (c.contains("run.state.minima.counters")) {  // a quasi-static run that recalls its cycles
+    const auto m = c.array<std::uint64_t>("run.state.minima.counters", 4);
+    if (m[0] == 0 || m[1] == 0 || m[2] < 1 || m[2] > 3 || m[3] > 1 ||
+        m[0] > std::uint64_t(-1) / m[1] / m[2])
+      c.refuse_section("run.state.minima.counters", "describes no cycle of minima");
+    cycle_minima& k = s.minima;
+    k.phases = std::size_t(m[0]);
+    k.particles = std::size_t(m[1]);
+    k.dimension = int(m[2]);
+    k.repeated = m[3] != 0;
+    const std::size_t d = std::size_t(k.dimension);
+    k.positions = c.array<double>("run.state.minima.positions", k.phases * k.particles * d);
+    k.lengths = c.array<double>("run.state.minima.lengths", k.phases * d);
+    k.contacts = c.array<std::uint64_t>("run.state.minima.contacts", k.phases);
+    k.kept = c.array<std::int8_t>("run.state.minima.kept", k.phases);
+    k.drift = c.array<double>("run.state.minima.drift", d);
+    for (double v : k.positions)
+      if (!std::isfinite(v))
+        c.refuse_section("run.state.minima.positions", "holds a value that is not finite");
+    for (double v : k.lengths)
+      if (!(v > 0) || !std::isfinite(v))
+        c.refuse_section("run.state.minima.lengths", "holds a box length that is not positive");
+  }
   return s;
 }
 

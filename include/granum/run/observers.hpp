@@ -208,14 +208,15 @@ struct energy_balance {
 };
 
 /// solver_steps.csv: step,cycle,status,iterations,force_evaluations,hessian_vector_products,
-/// residual,energy,seconds for every minimisation of a quasi-static run.
+/// residual,energy,seconds,recalled,cycle_distance for every minimisation of a quasi-static run
+/// (the last two: step_info's, empty where no minimum of the phase was kept).
 class solver_costs {
  public:
   explicit solver_costs(output_directory& out, const std::string& name = "solver_steps.csv")
       : out_(&out.open(name, header())) {}
   static std::string header() {
     return "step,cycle,status,iterations,force_evaluations,hessian_vector_products,residual,"
-           "energy,seconds\n";
+           "energy,seconds,recalled,cycle_distance\n";
   }
 
   template <class System, class Particles>
@@ -226,7 +227,10 @@ class solver_costs {
     *out_ << info.step << ',' << info.cycle << ',' << to_string(r.status) << ',' << r.iterations
           << ',' << r.force_evaluations << ',' << r.hessian_vector_products << ','
           << io::detail::exact(r.residual) << ',' << io::detail::exact(r.energy) << ','
-          << std::chrono::duration<double>(now - previous_).count() << std::endl;
+          << std::chrono::duration<double>(now - previous_).count() << ',' << int(info.recalled)
+          << ',';
+    if (std::isfinite(info.cycle_distance)) *out_ << io::detail::exact(info.cycle_distance);
+    *out_ << std::endl;
     previous_ = now;
   }
 

@@ -10,9 +10,10 @@
 // Protocol time is only a parameter of the box path here: step k puts the box at t₀ + k T/K, T
 // the protocol's period (one cycle; for linear_ramp, its duration), t₀ the box's clock when the
 // run starts. A resumed run (state cycling after step k) continues at step k + 1 without the
-// initial minimisation; the box must be where step k left it (at t₀ + k T/K), or it is refused. Statics have no rate: after each affine step the box is held (zero strain rate) and
-// the velocities are zero, so observers that read contact forces (stress) see the conservative
-// forces only. p.forces() holds the conservative forces after every step.
+// initial minimisation; the box must be where step k left it (at t₀ + k T/K), or it is refused.
+// Statics have no rate: after each affine step the box is held (zero strain rate) and the
+// velocities are zero, so observers that read contact forces (stress) see the conservative forces
+// only. p.forces() holds the conservative forces after every step.
 //
 // A frictional system (FIRE only) holds its tangential histories through each strain step,
 // the affine map included, and commits them when the step's minimisation ends; its steps start
@@ -20,13 +21,30 @@
 //
 // A step that does not converge is reported in its minimize_result and counted (the result's
 // failed_steps and a warning; status not_converged); stop_on_failure ends the run there.
+//
+// Recalling the cycles (quasi_static::recall_cycles, on by default; frictionless systems): a
+// periodic protocol at small amplitude settles into a limit cycle, where every strain step
+// returns to the minimum it reached a cycle earlier (10 000 disks at g = 0.001: from the 16th
+// cycle on, the particles in contact to 7e-10 of the smallest radius once the network's
+// translation, a zero mode, is removed). The driver keeps the last cycle's minima, one per phase
+// (run_state::minima, so that checkpoints hold them). When step k − 1 ended at the minimum of
+// its phase a cycle earlier — the same box, the same number of touching pairs, and every
+// particle in contact within recall_distance × the smallest radius of it, the translation
+// removed — the cold step k would start where it started a cycle earlier, so step k starts
+// instead from the minimum its own phase reached then (translated with the network; rattlers
+// where they were then) and the minimiser runs from there to the same criteria: in a limit cycle
+// it has nothing left to do. A run's first cycle, and any step whose predecessor moved away
+// from its phase's last minimum (a plastic event that does not repeat), start from the affine
+// map as before. step_info::recalled and cycle_distance report it per step.
 
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 #include "granum/concepts/stepper.hpp"
 #include "granum/core/convergence.hpp"
@@ -50,9 +68,29 @@ struct quasi_static {
   /// Start each strain step's minimisation from the affine map plus the previous step's
   /// non-affine displacement, scaled by the ratio of the strain increments (see below).
   bool warm_start = false;
+  /// Start a step from its phase's minimum of the last cycle where the step before it repeated
+  /// its own (see the header); frictionless systems only (a frictional system's steps start
+  /// from the affine map whatever this says: its tangential histories are not kept per phase).
+  bool recall_cycles = true;
+  /// How close two minima of one phase must be to count as the same: the largest displacement
+  /// of a particle in contact, the network's translation removed, over the smallest radius.
+  double recall_distance = 1e-8;
 };
 
 namespace detail {
+
+/// slot[k]: the rank of particle k's id among the ids (sorted: the ids in increasing order, kept
+/// between calls while the count holds).
+inline void id_ranks(const std::vector<std::int64_t>& ids, std::vector<std::int64_t>& sorted,
+                     std::vector<std::size_t>& slot) {
+  if (sorted.size() != ids.size()) {
+    sorted = ids;
+    std::sort(sorted.begin(), sorted.end());
+  }
+  slot.resize(ids.size());
+  for (std::size_t k = 0; k < ids.size(); ++k)
+    slot[k] = std::size_t(std::lower_bound(sorted.begin(), sorted.end(), ids[k]) - sorted.begin());
+}
 
 /// The warm start of strain step k: with u_{k−1} = x_{k−1} − a_{k−1} the previous step's
 /// non-affine displacement (relaxed minus affinely mapped positions, minimum image) and
@@ -99,6 +137,12 @@ class warm_start_state {
     started_ = true;
   }
 
+  /// Drops the kept displacement (a step that did not start from the affine map has none).
+  void forget() noexcept {
+    have_displacement_ = false;
+    started_ = false;
+  }
+
   /// After the minimisation of a step begun by start_step: keeps its non-affine displacement.
   template <class System, class Particles>
   void end_step(const System& sys, const Particles& p) {
@@ -124,23 +168,136 @@ class warm_start_state {
 
  private:
   /// slot_[k]: the storage slot of the particle at position k (its rank among the ids).
-  void index_of(const std::vector<std::int64_t>& ids) {
-    if (sorted_ids_.size() != ids.size()) {
-      sorted_ids_ = ids;
-      std::sort(sorted_ids_.begin(), sorted_ids_.end());
-    }
-    slot_.resize(ids.size());
-    for (std::size_t k = 0; k < ids.size(); ++k) {
-      slot_[k] = std::size_t(std::lower_bound(sorted_ids_.begin(), sorted_ids_.end(), ids[k]) -
-                             sorted_ids_.begin());
-    }
-  }
+  void index_of(const std::vector<std::int64_t>& ids) { id_ranks(ids, sorted_ids_, slot_); }
 
   std::vector<point> affine_, displacement_;
   std::vector<std::int64_t> sorted_ids_;
   std::vector<std::size_t> slot_;
   point increment_ = point::Zero(), previous_increment_ = point::Zero();
   bool have_displacement_ = false, started_ = false;
+};
+
+/// The recall of the cycles (see the header) over a run_state's cycle_minima.
+template <int D>
+class cycle_recall {
+ public:
+  using point = vec<double, D>;
+
+  cycle_recall(cycle_minima& minima, double distance) : m_(minima), distance_(distance) {}
+
+  /// After the minimisation of step k (K steps per cycle): how far its minimum lies from the one
+  /// its phase kept (NaN if none), which it then replaces; records whether the two repeat. A
+  /// minimisation that did not converge keeps nothing for its phase and repeats nothing.
+  template <class System, class Particles>
+  double keep(const System& sys, const Particles& p, std::size_t k, std::size_t per_cycle,
+              bool converged) {
+    const std::size_t n = p.size();
+    if (m_.phases != per_cycle || m_.particles != n || m_.dimension != D) {
+      m_ = cycle_minima{};
+      m_.phases = per_cycle;
+      m_.particles = n;
+      m_.dimension = D;
+      m_.positions.assign(per_cycle * n * D, 0.0);
+      m_.lengths.assign(per_cycle * D, 0.0);
+      m_.contacts.assign(per_cycle, 0);
+      m_.kept.assign(per_cycle, 0);
+      m_.drift.assign(D, 0.0);
+    }
+    const std::size_t phase = k % per_cycle;
+    if (!converged) {
+      m_.kept[phase] = 0;
+      m_.repeated = false;
+      return std::numeric_limits<double>::quiet_NaN();
+    }
+    id_ranks(p.ids(), sorted_ids_, slot_);
+    touching_.assign(n, 0);
+    std::uint64_t pairs = 0;
+    sys.for_each_contact(p, [&](const auto& c) {
+      ++touching_[c.i];
+      ++touching_[c.j];
+      ++pairs;
+    });
+    double* kept = m_.positions.data() + phase * n * D;
+    const auto& x = p.positions();
+    const point lengths = sys.boundary().lengths().template cast<double>();
+    double distance = std::numeric_limits<double>::quiet_NaN();
+    bool repeated = false;
+    point drift = point::Zero();
+    if (m_.kept[phase] && pairs > 0) {
+      // the network's translation from the kept minimum, then the largest displacement beyond it
+      std::size_t count = 0;
+      for (std::size_t q = 0; q < n; ++q) {
+        if (!touching_[q]) continue;
+        drift += offset(sys, x[q], kept + slot_[q] * D);
+        ++count;
+      }
+      drift /= double(count);
+      double largest = 0, smallest_radius = std::numeric_limits<double>::infinity();
+      for (std::size_t q = 0; q < n; ++q) {
+        smallest_radius = std::min(smallest_radius, double(p.radii()[q]));
+        if (touching_[q])
+          largest = std::max(largest, (offset(sys, x[q], kept + slot_[q] * D) - drift).norm());
+      }
+      distance = largest / smallest_radius;
+      repeated = same_box(lengths, phase) && m_.contacts[phase] == pairs && distance <= distance_;
+    }
+    for (std::size_t q = 0; q < n; ++q)
+      for (int a = 0; a < D; ++a) kept[slot_[q] * D + a] = double(x[q][a]);
+    for (int a = 0; a < D; ++a) m_.lengths[phase * D + a] = lengths[a];
+    m_.contacts[phase] = pairs;
+    m_.kept[phase] = 1;
+    m_.repeated = repeated;
+    for (int a = 0; a < D; ++a) m_.drift[a] = drift[a];
+    return distance;
+  }
+
+  /// After the affine map of step k: when step k − 1 repeated its phase's minimum and step k's
+  /// phase holds one for this box, puts the particles there (translated with the network) and
+  /// returns true.
+  template <class System, class Particles>
+  bool recall(System& sys, Particles& p, std::size_t k, std::size_t per_cycle) {
+    const std::size_t n = p.size();
+    if (!m_.repeated || m_.phases != per_cycle || m_.particles != n || m_.dimension != D)
+      return false;
+    const std::size_t phase = k % per_cycle;
+    if (!m_.kept[phase] || !same_box(sys.boundary().lengths().template cast<double>(), phase))
+      return false;
+    id_ranks(p.ids(), sorted_ids_, slot_);
+    const double* kept = m_.positions.data() + phase * n * D;
+    auto& x = p.positions();
+    using X = typename std::remove_cvref_t<decltype(x[0])>;
+    for (std::size_t q = 0; q < n; ++q) {
+      point y;
+      for (int a = 0; a < D; ++a) y[a] = kept[slot_[q] * D + a] + m_.drift[a];
+      x[q] = y.template cast<typename X::Scalar>();
+      if (!sys.boundary().contains(x[q])) x[q] = sys.boundary().wrap(x[q]);
+    }
+    sys.update_neighbors(p);
+    return true;
+  }
+
+ private:
+  /// x − y under the minimum image.
+  template <class System, class V>
+  static point offset(const System& sys, const V& x, const double* y) {
+    point d;
+    for (int a = 0; a < D; ++a) d[a] = double(x[a]) - y[a];
+    return sys.boundary().minimum_image(d);
+  }
+
+  /// Whether the box has the lengths of the phase's kept minimum (to 1e-12: the protocol is
+  /// periodic, its lengths at one phase agree to rounding).
+  bool same_box(const point& lengths, std::size_t phase) const noexcept {
+    for (int a = 0; a < D; ++a)
+      if (std::abs(lengths[a] - m_.lengths[phase * D + a]) > 1e-12 * lengths[a]) return false;
+    return true;
+  }
+
+  cycle_minima& m_;
+  double distance_;
+  std::vector<std::int64_t> sorted_ids_;
+  std::vector<std::size_t> slot_;
+  std::vector<std::uint32_t> touching_;
 };
 
 }  // namespace detail
@@ -161,6 +318,9 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
           "a frictional system's strain steps start cold: a warm start would move the particles "
           "outside the increment whose tangential history the minimiser holds");
   }
+  if (!(protocol.recall_distance >= 0) || !std::isfinite(protocol.recall_distance))
+    throw invalid_input(detail::concat("the recall distance must be finite and not negative, got ",
+                                       protocol.recall_distance));
   const std::size_t total = detail::total_steps(per_cycle, cycles);
   detail::check_resume(state, total);
   if (state.phase == run_phase::not_started) state.start_time = sys.boundary().time();
@@ -189,7 +349,14 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
   };
   constexpr int D = System::dimension;
   detail::warm_start_state<D> warm;
+  constexpr bool frictional = requires {
+    requires System::frictional;
+  };
+  const bool recalls = protocol.recall_cycles && !frictional;
+  if (!recalls) state.minima = cycle_minima{};
+  detail::cycle_recall<D> recall(state.minima, protocol.recall_distance);
   for (std::size_t k = first; k <= total; ++k) {
+    bool recalled = false;
     if (k > 0) {
       const vec<double, D> before = sys.boundary().lengths().template cast<double>();
       try {
@@ -198,12 +365,20 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
         result.message = detail::concat("the run stopped at strain step ", k, ": ", e.what());
         return close(run_status::diverged);
       }
-      if (protocol.warm_start) warm.start_step(sys, p, before);
+      if constexpr (!frictional)
+        if (recalls) recalled = recall.recall(sys, p, k, per_cycle);
+      if (recalled)
+        warm.forget();
+      else if (protocol.warm_start)
+        warm.start_step(sys, p, before);
     }
     for (auto& v : p.velocities()) v.setZero();
     sys.boundary().hold();
     const minimize_result r = minimize::minimize(sys, p, protocol.solver, protocol.criteria);
     if (protocol.warm_start) warm.end_step(sys, p);
+    double distance = std::numeric_limits<double>::quiet_NaN();
+    if constexpr (!frictional)
+      if (recalls) distance = recall.keep(sys, p, k, per_cycle, r.converged());
     state.step = k;
     state.cycle = k / per_cycle;
     state.iterations += r.iterations;
@@ -220,6 +395,8 @@ run_result run_cycles(const quasi_static<Solver>& protocol, System& sys, Particl
                    per_cycle,
                    total};
     info.relaxation = &r;
+    info.recalled = recalled;
+    info.cycle_distance = distance;
     ++state.samples;
     const bool stop = detail::notify(std::as_const(sys), std::as_const(p), info, observers...);
     if (!r.converged() && protocol.stop_on_failure) {

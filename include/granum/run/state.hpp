@@ -11,10 +11,13 @@
 // What a restart restores, besides the particles and the system (core state, ledger, box clock):
 // this value, the lengths of the output files (output_directory::lengths(), to truncate
 // them to on resuming), and the public members of the observers that accumulate (energy
-// balance, inertial-number maximum, VTK series).
+// balance, inertial-number maximum, VTK series). A quasi-static run that recalls its cycles
+// (quasi_static::recall_cycles) keeps the last cycle's minima here as well (cycle_minima).
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "granum/core/run_result.hpp"
 
@@ -38,6 +41,28 @@ inline const char* to_string(run_phase p) noexcept {
   return "unknown";
 }
 
+/// The minima of the last cycle's strain steps, one per phase of the cycle, kept by a
+/// quasi-static run that recalls its cycles (run/quasi_static.hpp): plain values, so that a
+/// checkpoint holds them and a resumed run recalls as the whole run does.
+struct cycle_minima {
+  std::size_t phases = 0;     ///< strain steps per cycle (0: nothing kept)
+  std::size_t particles = 0;  ///< N
+  int dimension = 0;          ///< D
+  /// phases × N × D: the relaxed positions of the last step of each phase, particle by rank of
+  /// id (the smallest id first)
+  std::vector<double> positions;
+  /// phases × D: the box lengths of those steps
+  std::vector<double> lengths;
+  std::vector<std::uint64_t> contacts;  ///< phases: the touching pairs of those minima
+  std::vector<std::int8_t> kept;        ///< phases: whether that phase holds a minimum
+  /// Whether the last step's minimum repeated the one of the same phase a cycle earlier, and the
+  /// translation of the contact network between the two (D values).
+  bool repeated = false;
+  std::vector<double> drift;
+
+  bool empty() const noexcept { return phases == 0; }
+};
+
 struct run_state {
   run_phase phase = run_phase::not_started;
   std::size_t step = 0;     ///< time steps taken (quasi-static: the last strain step done)
@@ -50,6 +75,7 @@ struct run_state {
   std::size_t hessian_vector_products = 0;
   std::size_t failed_steps = 0;  ///< strain steps whose minimisation did not converge
   std::string first_failure;     ///< the message of the first of them
+  cycle_minima minima;           ///< quasi-static runs that recall their cycles
 
   /// The counters as a result (status and message are the driver's).
   run_result result() const {
