@@ -95,9 +95,17 @@ inline run_state load_run_state(const io::checkpoint& c) {
     for (double v : k.positions)
       if (!std::isfinite(v))
         c.refuse_section("run.state.minima.positions", "holds a value that is not finite");
-    for (double v : k.lengths)
-      if (!(v > 0) || !std::isfinite(v))
-        c.refuse_section("run.state.minima.lengths", "holds a box length that is not positive");
+    for (std::size_t phase = 0; phase < k.phases; ++phase) {
+      if (k.kept[phase] != 0 && k.kept[phase] != 1)
+        c.refuse_section("run.state.minima.kept", "holds a flag that is neither 0 nor 1");
+      for (std::size_t a = 0; a < d; ++a) {
+        const double v = k.lengths[phase * d + a];
+        if (!std::isfinite(v) || (k.kept[phase] ? !(v > 0) : v < 0))
+          c.refuse_section("run.state.minima.lengths",
+                           "holds a box length that is not finite, negative, or 0 for a kept "
+                           "phase");
+      }
+    }
   }
   return s;
 }
