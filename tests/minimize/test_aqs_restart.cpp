@@ -42,12 +42,13 @@ bool same_bits(const std::vector<vec<double, 2>>& a, const std::vector<vec<doubl
 
 /// Pure shear of the one-sided cosine, `steps` strain steps per cycle (one protocol time unit
 /// each), undamped.
-auto cyclic_system(const vec<double, 2>& lengths, std::size_t steps, double amplitude) {
-  using protocol = boundary::pure_shear<2, boundary::one_sided_cosine>;
+template <int D = 2>
+auto cyclic_system(const vec<double, D>& lengths, std::size_t steps, double amplitude) {
+  using protocol = boundary::pure_shear<D, boundary::one_sided_cosine>;
   return granum::particle_system(
       contact::linear_spring_dashpot<double>(testing::stiffness, 0.0),
-      boundary::periodic_box<2, protocol>(protocol(lengths, {amplitude, 0.5 * double(steps)})),
-      neighbor::verlet_list<2>{});
+      boundary::periodic_box<D, protocol>(protocol(lengths, {amplitude, 0.5 * double(steps)})),
+      neighbor::verlet_list<D>{});
 }
 
 struct recall_record {
@@ -56,8 +57,8 @@ struct recall_record {
   std::size_t iterations;
 };
 
-template <class System>
-std::vector<recall_record> recall_run(System sys, particles<double, 2> p, std::size_t steps,
+template <class System, int D = 2>
+std::vector<recall_record> recall_run(System sys, particles<double, D> p, std::size_t steps,
                                       std::size_t cycles, bool recall) {
   quasi_static<gm::any_minimizer> aqs{steps, gm::make_minimizer("fire"),
                                       gm::convergence::relative(1e-10)};
@@ -123,6 +124,25 @@ TEST_CASE("recalled cycles: a repeating cycle's steps start from the last cycle'
   auto q = s.p;
   CHECK_THROWS_WITH_AS(run_cycles(bad, sys, q, 1), doctest::Contains("recall distance"),
                        invalid_input);
+}
+
+TEST_CASE("recalled cycles in 3D: the second cycle's steps from the first's minima") {
+  auto s = testing::random_disks<3>(150, 0.67, 127);
+  {
+    auto relax = testing::periodic_system<3>(s.lengths);
+    REQUIRE(gm::minimize(relax, s.p, gm::fire2{}, gm::convergence::relative(1e-12)).converged());
+  }
+  const std::size_t steps = 6, cycles = 3;
+  const auto on = recall_run(cyclic_system<3>(s.lengths, steps, 1e-5), s.p, steps, cycles, true);
+  const auto off = recall_run(cyclic_system<3>(s.lengths, steps, 1e-5), s.p, steps, cycles, false);
+  REQUIRE(on.size() == steps * cycles + 1);
+  for (std::size_t k = 0; k < on.size(); ++k) {
+    CAPTURE(k);
+    if (k <= steps) CHECK(!on[k].recalled);
+    if (k > 2 * steps) CHECK(on[k].recalled);
+    CHECK(on[k].residual <= 1e-10);
+    CHECK(on[k].energy == doctest::Approx(off[k].energy).epsilon(1e-12));
+  }
 }
 
 TEST_CASE("a run that recalls its cycles resumes from its checkpoint to the same bits") {
