@@ -13,6 +13,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
 find_package(OpenMP COMPONENTS CXX)
 # JSON files (granum/io/json.hpp: summaries, moduli, fits, read back by fits and restarts).
 find_package(nlohmann_json 3.10 QUIET)
@@ -25,14 +26,14 @@ else()
                  "programs that write JSON are not built")
 endif()
 
-# --- granum::granum: the library (Eigen; OpenMP when available) ------------------------------
+# --- granum::granum: the library (Eigen, threads; OpenMP simd when available) ---------------
 add_library(granum INTERFACE)
 add_library(granum::granum ALIAS granum)
 target_compile_features(granum INTERFACE cxx_std_20)
 target_include_directories(granum INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(granum INTERFACE Eigen3::Eigen)
+target_link_libraries(granum INTERFACE Eigen3::Eigen Threads::Threads)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(granum INTERFACE OpenMP::OpenMP_CXX)
 endif()

@@ -11,6 +11,9 @@
 //   step              one velocity Verlet step with the box deforming, N = 1e3 … 1e6 (tiles of a
 //                     relaxed packing), 1 and 2 threads: cost per particle-step and its scaling;
 //                     simd:0 rows run the compiler's pair loop in place of the explicit AVX2 one
+//   region_sync       one parallel region of two threads with two barriers and no work, the
+//                     synchronisation a step pays: granum's thread team (team:1) against an
+//                     OpenMP region (team:0, the runtime the step ran on before)
 //   reference_step    the same work as step (deforming box with affine remap, the same list and
 //                     skin, background friction, energy flows when granum's are on) as a plain
 //                     hand-written loop over raw arrays: the yardstick for the abstraction's cost
@@ -238,6 +241,33 @@ void frictional_step(benchmark::State& state) {
   state.counters["builds"] = double(sys.search().rebuild_count());
 }
 
+/// A step's synchronisation without its work (see the header): granum's team or an OpenMP region.
+void region_sync(benchmark::State& state) {
+  const bool team = state.range(0) != 0;
+#ifndef _OPENMP
+  if (!team) {
+    state.SkipWithError("built without OpenMP");
+    return;
+  }
+#endif
+  for (auto _ : state) {
+    if (team) {
+      detail::parallel_region(2, [] {
+        detail::team_barrier();
+        detail::team_barrier();
+      });
+    } else {
+#ifdef _OPENMP
+#pragma omp parallel num_threads(2)
+      {
+#pragma omp barrier
+#pragma omp barrier
+      }
+#endif
+    }
+  }
+}
+
 /// The step on particles stored in random order, with the list's spatial reordering on (the first
 /// build sorts them along the cells) or off (they stay in random order): what reordering buys.
 void step_order(benchmark::State& state) {
@@ -455,6 +485,7 @@ BENCHMARK(step<double, 3>)
     ->UseRealTime();
 BENCHMARK(frictional_step<double, 2>)->Arg(10000)->ArgName("N")->UseRealTime();
 BENCHMARK(frictional_step<double, 3>)->Arg(10000)->ArgName("N")->UseRealTime();
+BENCHMARK(region_sync)->Arg(0)->Arg(1)->ArgName("team")->UseRealTime();
 BENCHMARK(step_order)
     ->ArgsProduct({{10000, 1000000}, {0, 1}})
     ->ArgNames({"N", "reorder"})

@@ -150,9 +150,7 @@ void check_restart(const shear_scene<S, D, Search>& scene, std::size_t total, st
                    back.value<std::uint64_t>("run.step")};
   REQUIRE(continue_steps(velocity_verlet{}, resumed, r, clock, total - k).ok());
   const run_state got = snapshot(resumed, r);
-#ifdef _OPENMP
   CHECK(resumed.threads_for(r.size()) == threads_after);  // the threads did engage
-#endif
 
   const std::size_t differ = differing(expected, got, D);
   MESSAGE(D << "D, " << sizeof(S) * 8 << "-bit, " << total << " steps, checkpoint at " << k

@@ -164,6 +164,61 @@ void check_polydisperse(const std::vector<double>& radii, double phi, std::uint6
 }
 }  // namespace
 
+namespace {
+/// Builds a list over random positions (radii in [r0/2, r0]) in a box of `cells` list ranges per
+/// axis, sorted or not, and checks it against all pairs: every pair closer than r_i + r_j + skin
+/// under the minimum image listed once, with first < second and the image that gives its
+/// distance, and nothing else.
+template <int D>
+void check_build_against_all_pairs(int cells, bool sort, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double r0 = 0.01, skin = 0.25 * r0, range = 2 * r0 + skin;
+  const double side = cells * range * 1.02;
+  const std::size_t n = D == 2 ? 700 : 400;
+  particles<double, D> p;
+  for (std::size_t k = 0; k < n; ++k) {
+    vec<double, D> x;
+    for (int a = 0; a < D; ++a) x[a] = side * u(rng);
+    // the first radius is r0, the largest, which sets the list's range
+    p.add(x, k == 0 ? r0 : r0 * (0.5 + 0.5 * u(rng)), 1.0, vec<double, D>::Zero());
+  }
+  const boundary::periodic_box<D> box(testing::cube<D>(side));
+  neighbor::verlet_list<D> list({.skin_length = skin, .sort_particles = sort});
+  list.rebuild(p, box);
+  const auto& t = list.pairs();
+  std::set<std::pair<std::int64_t, std::int64_t>> listed;
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    const std::uint32_t i = t.first()[k], j = t.second()[k];
+    REQUIRE(i < j);
+    const vec<double, D> r = p.positions()[i] - p.positions()[j] -
+                             neighbor::shift_vector<D>(t.shifts()[k], box.lengths());
+    CHECK(r.norm() < double(p.radii()[i] + p.radii()[j]) + skin);
+    listed.emplace(std::min(p.ids()[i], p.ids()[j]), std::max(p.ids()[i], p.ids()[j]));
+  }
+  CHECK(listed.size() == t.size());  // no pair twice
+  std::set<std::pair<std::int64_t, std::int64_t>> expected;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::size_t j = i + 1; j < p.size(); ++j) {
+      const auto r = box.minimum_image(p.positions()[i] - p.positions()[j]);
+      if (r.norm() < double(p.radii()[i] + p.radii()[j]) + skin)
+        expected.emplace(std::min(p.ids()[i], p.ids()[j]), std::max(p.ids()[i], p.ids()[j]));
+    }
+  INFO(D << "D, " << cells << " cells per axis, sorted " << sort);
+  CHECK(listed == expected);
+  CHECK(!expected.empty());
+}
+}  // namespace
+
+TEST_CASE("a list build holds every pair within its range once, sorted or not, in 2D and 3D") {
+  // 3 cells per axis: every row of the neighbourhood wraps; 5 and 9: interior rows as one run
+  for (int cells : {3, 5, 9})
+    for (bool sort : {true, false}) {
+      check_build_against_all_pairs<2>(cells, sort, 300 + std::uint64_t(cells));
+      check_build_against_all_pairs<3>(cells, sort, 400 + std::uint64_t(cells));
+    }
+}
+
 TEST_CASE("very polydisperse packings: every contact found, the list's size bounded") {
   std::mt19937_64 rng(211);
   std::uniform_real_distribution<double> u(0.0, 1.0);

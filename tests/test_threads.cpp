@@ -1,13 +1,17 @@
 // Threads change nothing: the step (the box's move, then one parallel region: kick, drift, list,
 // forces, kick) gives bit-identical positions, velocities, forces and energy ledger for 1, 2 and 3
 // threads, and so do the observers' contact sums (stress, fabric, E_pot), with background
-// friction in every frame and both drives. Without OpenMP the thread option is accepted
-// and the run is serial, with the same bits. The explicit AVX2 pair loop (detail/pair_avx2.hpp)
+// friction in every frame and both drives. The explicit AVX2 pair loop (detail/pair_avx2.hpp)
 // gives the compiler's loop's forces, flows and trajectories to rounding.
 #include <doctest/doctest.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <stdexcept>
+#include <thread>
 #include <tuple>
+#include <vector>
 
 #include "support.hpp"
 
@@ -205,12 +209,59 @@ TEST_CASE("threads engage only with enough particles per thread") {
                      boundary::periodic_box<2>({1.0, 1.0}), {}, {}, o);
   const std::size_t per = sys_type::min_particles_per_thread;
   CHECK(sys.threads_for(per - 1) == 1);
-#ifdef _OPENMP
   CHECK(sys.threads_for(2 * per) == 2);
   CHECK(sys.threads_for(100 * per) == 4);
-#else
-  CHECK(sys.threads_for(100 * per) == 1);
-#endif
+}
+
+TEST_CASE("a thread team shares out every block once and its barriers order the phases") {
+  // three members on any number of cores: regions back to back, then after pauses long enough
+  // for the workers to fall asleep
+  const std::size_t blocks = 1000;
+  for (int round = 0; round < 300; ++round) {
+    std::vector<int> written(blocks, 0), owner(blocks, -1);
+    std::vector<long> seen(3, 0);
+    std::atomic<int> singles{0};
+    detail::collective_error errors;
+    detail::parallel_region(3, [&] {
+      CHECK(detail::in_parallel());
+      const int me = detail::current_member.index;
+      detail::for_blocks(blocks, [&](std::size_t b) {
+        written[b] += 1;
+        owner[b] = me;
+      });
+      // after the barrier every member sees all the blocks written
+      long sum = 0;
+      for (int w : written) sum += w;
+      seen[std::size_t(me)] = sum;
+      errors.single([&] { singles.fetch_add(1); });
+      // a region inside a region runs on the enclosing team, collectively
+      detail::parallel_region(2, [&] { detail::team_barrier(); });
+    });
+    CHECK(!detail::in_parallel());
+    long once = 0;
+    for (std::size_t b = 0; b < blocks; ++b) once += written[b] == 1;
+    CHECK(once == long(blocks));
+    // member k takes the run [k·blocks/3, (k+1)·blocks/3): 333, 333 and 334 blocks
+    for (std::size_t b = 0; b < blocks; ++b) CHECK(owner[b] == (b < 333 ? 0 : b < 666 ? 1 : 2));
+    for (long s : seen) CHECK(s == long(blocks));
+    CHECK(singles.load() == 1);
+    if (round % 100 == 99) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+TEST_CASE("an exception in a member of a team is rethrown after the region, and the team goes on") {
+  std::atomic<int> finished{0};
+  auto throwing = [&] {
+    detail::team_barrier();
+    if (detail::current_member.index == 1) throw std::runtime_error("member 1 failed");
+    finished.fetch_add(1);
+  };
+  CHECK_THROWS_WITH_AS(detail::parallel_region(2, throwing), "member 1 failed", std::runtime_error);
+  CHECK(finished.load() == 1);
+  CHECK(!detail::in_parallel());
+  std::vector<int> hit(64, 0);
+  detail::parallel_region(2, [&] { detail::for_blocks(64, [&](std::size_t b) { hit[b] = 1; }); });
+  for (int h : hit) CHECK(h == 1);
 }
 
 }  // namespace granum_test_threads

@@ -89,8 +89,8 @@ struct system_options {
   dashpot_velocity dashpot = dashpot_velocity::full;
   /// Integrate dissipation and box work (a few flops per contact); off for the leanest loop.
   bool track_energy = true;
-  /// Threads of the step (OpenMP); 1 runs serially. Fewer are used for small systems (see
-  /// particle_system::threads_for); the results do not depend on the number.
+  /// Threads of the step (detail/thread_team.hpp); 1 runs serially. Fewer are used for small
+  /// systems (see particle_system::threads_for); the results do not depend on the number.
   int threads = 1;
   /// Partitions of the contact forces: the pairs are cut into this many runs of blocks, each
   /// summed into its own force array, and the arrays are added in order. Threads share the
@@ -380,14 +380,9 @@ class particle_system {
     previous_flows_ = flows_;
   }
 
-  /// Threads used for n particles: at least min_particles_per_thread each (1 without OpenMP).
+  /// Threads used for n particles: at least min_particles_per_thread each.
   int threads_for(std::size_t n) const noexcept {
-#ifdef _OPENMP
     return std::max(1, std::min<int>(options_.threads, int(n / min_particles_per_thread)));
-#else
-    (void)n;
-    return 1;
-#endif
   }
 
   /// Moves the box to time t (remapping positions under the affine drive) and updates the list.
@@ -435,16 +430,16 @@ class particle_system {
       errors_.single([&] {
         allowed_ = search_.allowed_displacement(box_);
         rebuild_ = search_.built_size() != n || !(allowed_ > 0);
-        moved_.assign(blocks, 0);
+        moved_.assign(blocks, {});
       });
       if (!rebuild_) {
         detail::for_blocks(blocks, [&](std::size_t b) {
-          moved_[b] = search_.moved_beyond(p, box_, allowed_, b * particle_block,
-                                           std::min(n, (b + 1) * particle_block));
+          moved_[b].value = search_.moved_beyond(p, box_, allowed_, b * particle_block,
+                                                 std::min(n, (b + 1) * particle_block));
         });
       }
       errors_.single([&] {
-        for (char m : moved_) rebuild_ = rebuild_ || m;
+        for (const auto& m : moved_) rebuild_ = rebuild_ || m.value;
         if (rebuild_) search_.rebuild(p, box_);
       });
     } else {
@@ -491,7 +486,7 @@ class particle_system {
     if constexpr (checks_skin) {
       allowed_ = search_.allowed_displacement(box_);
       rebuild_ = search_.built_size() != p.size() || !(allowed_ > 0);
-      moved_.assign(detail::block_count(p.size(), particle_block), 0);
+      moved_.assign(detail::block_count(p.size(), particle_block), {});
     }
     // the list may have changed since the buffers were sized (a restore, an update outside a
     // step); a rebuild in the step sizes them itself
@@ -518,13 +513,13 @@ class particle_system {
           for (int a = 0; a < dimension; ++a) x[i * dimension + a] *= ratio[a];
       }
       if constexpr (checks_skin) {
-        if (!rebuild_) moved_[b] = search_.moved_beyond(p, box_, allowed_, begin, end);
+        if (!rebuild_) moved_[b].value = search_.moved_beyond(p, box_, allowed_, begin, end);
       }
     });
     if constexpr (checks_skin) {
       // every thread reads the same checks after the barrier, so all take the same branch
       bool rebuild = rebuild_;
-      for (char m : moved_) rebuild = rebuild || m;
+      for (const auto& m : moved_) rebuild = rebuild || m.value;
       if (rebuild)
         errors_.single([&] {
           search_.rebuild(p, box_);
@@ -828,9 +823,9 @@ class particle_system {
       }
       excessive |= g.overlap > S(divergence_overlap) * g.contact_distance;
     }
-    block_dashpot_[b] = dashpot;
-    block_box_[b] = box_power;
-    block_excessive_[b] = excessive;
+    block_flows_[b].dashpot = dashpot;
+    block_flows_[b].box = box_power;
+    block_flows_[b].excessive = excessive;
 #endif
   }
 
@@ -961,9 +956,9 @@ class particle_system {
       }
     }
 #endif
-    block_dashpot_[b] = dashpot;
-    block_box_[b] = box_power;
-    block_excessive_[b] = char(excessive != 0);
+    block_flows_[b].dashpot = dashpot;
+    block_flows_[b].box = box_power;
+    block_flows_[b].excessive = excessive != 0;
   }
 #endif
 
@@ -1010,7 +1005,7 @@ class particle_system {
       }
       for (int a = 0; a < D; ++a) force[i * D + a] = sum[a];
     }
-    block_background_[b] = background;
+    block_flows_[b].background = background;
   }
 
   template <bool Track, bool DashpotFull, bool AffineFriction, class After>
@@ -1052,11 +1047,11 @@ class particle_system {
   void sum_flows() noexcept {
     energy_flows flows;
     bool excessive = false;
-    for (std::size_t b = 0; b < block_dashpot_.size(); ++b) {
-      flows.dashpot += block_dashpot_[b];
-      flows.box += block_box_[b];
-      flows.background += block_background_[b];
-      excessive = excessive || block_excessive_[b];
+    for (const block_sums& b : block_flows_) {
+      flows.dashpot += b.dashpot;
+      flows.box += b.box;
+      flows.background += b.background;
+      excessive = excessive || b.excessive;
     }
     if constexpr (!Track) flows = energy_flows{};
     flows.excessive_overlap = excessive;
@@ -1064,8 +1059,9 @@ class particle_system {
   }
 
 #if GRANUM_VECTOR_PAIRS
-  /// One particle block's sums in the statics' pass (see static_forces).
-  struct static_block {
+  /// One particle block's sums in the statics' pass (see static_forces), on a cache line of its
+  /// own (the threads write theirs at once).
+  struct alignas(64) static_block {
     double energy = 0, compensation = 0, force_sum = 0, virial = 0, relative_overlap = 0;
     std::size_t contacts = 0;
   };
@@ -1268,7 +1264,7 @@ class particle_system {
   /// or rebuilt outside a step may need larger ones.
   bool buffers_fit(std::size_t n) const {
     const std::size_t blocks = detail::block_count(n, particle_block);
-    if (block_dashpot_.size() != blocks || scratch_.size() != partition_count(blocks)) return false;
+    if (block_flows_.size() != blocks || scratch_.size() != partition_count(blocks)) return false;
     if (partial_force_.size() != partition_count(blocks)) return false;
     for (const auto& f : partial_force_)
       if (f.size() != n * std::size_t(dimension)) return false;
@@ -1297,10 +1293,7 @@ class particle_system {
 #endif
     partial_force_.resize(partition_count(blocks));
     for (auto& f : partial_force_) f.assign(n * std::size_t(dimension), scalar_type(0));
-    block_dashpot_.assign(blocks, 0.0);
-    block_box_.assign(blocks, 0.0);
-    block_excessive_.assign(blocks, 0);
-    block_background_.assign(blocks, 0.0);
+    block_flows_.assign(blocks, {});
   }
 
   Law law_;
@@ -1317,11 +1310,15 @@ class particle_system {
   double allowed_ = 0;
   bool rebuild_ = false;
   bool flows_pending_ = false;  // a step_collective's flows, summed by close_step
-  std::vector<char> moved_;
+  std::vector<detail::own_line<bool>> moved_;  // per block: a particle moved beyond the skin
   std::vector<pair_scratch> scratch_;  // one per partition
   std::vector<std::vector<scalar_type>> partial_force_;  // one per partition, zero between passes
-  std::vector<double> block_dashpot_, block_box_, block_background_;
-  std::vector<char> block_excessive_;
+  // each block's flows, on a cache line of its own: the threads write theirs at once
+  struct alignas(64) block_sums {
+    double dashpot = 0, box = 0, background = 0;
+    bool excessive = false;
+  };
+  std::vector<block_sums> block_flows_;
 #if GRANUM_VECTOR_PAIRS
   // the statics' pass (static_forces)
   std::vector<static_scratch> static_scratch_;  // one per partition

@@ -34,8 +34,8 @@ struct avx2_pair_sums {
 
 /// Four particles' D-vectors (D = 2: a[2 idx[0]], …) into the vectors of their first and
 /// second components.
-inline void load_pairs_of_four(const double* a, const std::uint32_t* idx, __m256d& c0,
-                               __m256d& c1) noexcept {
+[[gnu::always_inline]] inline void load_pairs_of_four(const double* a, const std::uint32_t* idx,
+                                                      __m256d& c0, __m256d& c1) noexcept {
   const __m256d p02 =
       _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(a + 2 * std::size_t(idx[0]))),
                            _mm_loadu_pd(a + 2 * std::size_t(idx[2])), 1);
@@ -60,8 +60,11 @@ struct four_pairs {
   };
   __m256d b0, b1, m0, m1, d2, contact, touching;
 
-  four_pairs(const double* __restrict x, const double* __restrict radius, const std::uint32_t* fi,
-             const std::uint32_t* se, const frame& box) noexcept {
+  // inlined always: the loops keep the geometry in registers (an outlined constructor returns it
+  // through memory and costs the dynamics' pass 7 %)
+  [[gnu::always_inline]] four_pairs(const double* __restrict x, const double* __restrict radius,
+                                    const std::uint32_t* fi, const std::uint32_t* se,
+                                    const frame& box) noexcept {
     __m256d xi0, xi1, xj0, xj1;
     load_pairs_of_four(x, fi, xi0, xi1);
     load_pairs_of_four(x, se, xj0, xj1);

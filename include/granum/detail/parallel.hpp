@@ -1,6 +1,6 @@
 #pragma once
-// Worksharing helpers over OpenMP that also run serially (without OpenMP, or outside a parallel
-// region, every helper runs its whole range on the calling thread).
+// Worksharing helpers over granum's thread teams (thread_team.hpp) that also run serially
+// (outside a parallel region every helper runs its whole range on the calling thread).
 //
 // granum's hot loops are "collective": every thread of a parallel region calls them, and they
 // share their work out in fixed blocks. A block is always computed by one thread with the same
@@ -10,9 +10,8 @@
 #include <cmath>
 #include <cstddef>
 #include <exception>
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+
+#include "granum/detail/thread_team.hpp"
 
 namespace granum::detail {
 
@@ -22,12 +21,9 @@ namespace granum::detail {
 #define GRANUM_PRAGMA(x)
 #endif
 
+/// Whether the calling thread is a member of a running region of two or more threads.
 inline bool in_parallel() noexcept {
-#ifdef _OPENMP
-  return omp_in_parallel() != 0;
-#else
-  return false;
-#endif
+  return current_member.size > 1;
 }
 
 /// v, rounded to its type before it is used: keeps the compiler from fusing the product that
@@ -56,63 +52,76 @@ inline T multiply_add(T a, T b, T c) noexcept {
 
 /// Threads of the current team (1 outside a parallel region).
 inline int team_size() noexcept {
-#ifdef _OPENMP
-  return omp_get_num_threads();
-#else
-  return 1;
-#endif
+  return current_member.size;
 }
 
-/// Runs body on a team of `threads` threads, or on the calling thread when threads is 1 or a
-/// region is already running (then body is collective over the enclosing team).
+/// Waits for every member of the current team (nothing outside a region).
+inline void team_barrier() noexcept {
+  if (current_member.size > 1) current_member.barrier->wait(current_member.size);
+}
+
+/// Runs body on a team of `threads` threads (the caller's team, thread_team.hpp), or on the
+/// calling thread when threads is 1 or a region is already running (then body is collective
+/// over the enclosing team).
 template <class Body>
-void parallel_region([[maybe_unused]] int threads, Body&& body) {
-#ifdef _OPENMP
-  if (threads > 1 && !omp_in_parallel()) {
-#pragma omp parallel num_threads(threads)
-    body();
+void parallel_region(int threads, Body&& body) {
+  if (threads > 1 && !in_parallel()) {
+    own_team().run(threads, body);
     return;
   }
-#endif
   body();
 }
 
-/// Calls fn(b) for b in [0, blocks), shared out among the team (static schedule); ends with a
-/// barrier.
+/// The blocks [k·blocks/T, (k+1)·blocks/T) of member k of a team of T: a static schedule.
+struct block_range {
+  std::size_t begin, end;
+};
+inline block_range own_blocks(std::size_t blocks) noexcept {
+  const auto k = std::size_t(current_member.index), t = std::size_t(current_member.size);
+  return {k * blocks / t, (k + 1) * blocks / t};
+}
+
+/// Calls fn(b) for b in [0, blocks), shared out among the team (own_blocks); ends with a barrier.
 template <class Fn>
 void for_blocks(std::size_t blocks, Fn&& fn) {
-  GRANUM_PRAGMA(omp for schedule(static))
-  for (std::size_t b = 0; b < blocks; ++b) fn(b);
+  const block_range r = own_blocks(blocks);
+  for (std::size_t b = r.begin; b < r.end; ++b) fn(b);
+  team_barrier();
 }
 
 /// for_blocks without the barrier at its end: for the last loop of a region, whose end waits.
 template <class Fn>
 void for_blocks_nowait(std::size_t blocks, Fn&& fn) {
-  GRANUM_PRAGMA(omp for schedule(static) nowait)
-  for (std::size_t b = 0; b < blocks; ++b) fn(b);
+  const block_range r = own_blocks(blocks);
+  for (std::size_t b = r.begin; b < r.end; ++b) fn(b);
 }
+
+/// A value on a cache line of its own: per-block results that the threads write at once.
+template <class T>
+struct alignas(64) own_line {
+  T value{};
+};
 
 /// Number of blocks of `block` items that cover n items.
 constexpr std::size_t block_count(std::size_t n, std::size_t block) noexcept {
   return (n + block - 1) / block;
 }
 
-/// Runs fn on one thread of the team while the others wait (a barrier follows). An exception
+/// Runs fn on member 0 of the team while the others wait (a barrier follows). An exception
 /// thrown by fn is kept, not propagated through the region: collective code checks failed() after
 /// the call and the caller rethrows once the region has ended.
 class collective_error {
  public:
   template <class Fn>
   void single(Fn&& fn) {
-    GRANUM_PRAGMA(omp single) {
-      if (!error_) {
-        try {
-          fn();
-        } catch (...) {
-          error_ = std::current_exception();
-        }
+    if (current_member.index == 0 && !error_) {
+      try {
+        fn();
+      } catch (...) {
+        error_ = std::current_exception();
       }
     }
+    team_barrier();
   }
   bool failed() const noexcept { return bool(error_); }
   /// Rethrows (and clears) a kept exception; call outside the region.

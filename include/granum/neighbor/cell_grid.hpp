@@ -57,20 +57,37 @@ class cell_grid {
   }
   std::size_t flat_cell_of(const vec<double, D>& x) const noexcept { return flat(cell_of(x)); }
 
-  /// fn(flat index) for the 3^D cells around c (c itself included), offsets −1, 0, 1 with the first
-  /// axis fastest; stops early when fn returns false.
+  /// fn(flat index of the row's first cell) for the 3^(D−1) rows of cells along the first axis
+  /// that cross the 3^D cells around the cell c of the grid, in for_each_neighbor's order; stops
+  /// early when fn returns false.
   template <class Fn>
-  void for_each_neighbor(const coordinates& c, Fn&& fn) const {
+  void for_each_row(const coordinates& c, Fn&& fn) const {
     coordinates o;
     o.fill(-1);
     while (true) {
-      coordinates n;
-      for (int a = 0; a < D; ++a) n[a] = c[a] + o[a];
-      if (!fn(flat(n))) return;
-      int a = 0;
+      std::size_t f = 0;
+      for (int a = D - 1; a >= 1; --a) f = f * std::size_t(cells_[a]) + wrapped(a, c[a] + o[a]);
+      if (!fn(f * std::size_t(cells_[0]))) return;
+      int a = 1;
       while (a < D && ++o[a] > 1) o[a++] = -1;
       if (a == D) return;
     }
+  }
+
+  /// fn(flat index) for the 3^D cells around the cell c of the grid (c itself included), offsets
+  /// −1, 0, 1 with the first axis fastest; stops early when fn returns false.
+  template <class Fn>
+  void for_each_neighbor(const coordinates& c, Fn&& fn) const {
+    for_each_row(c, [&](std::size_t row) {
+      for (int o = -1; o <= 1; ++o)
+        if (!fn(row + wrapped(0, c[0] + o))) return false;
+      return true;
+    });
+  }
+
+  /// Coordinate n along axis a, at most one cell outside the grid, wrapped onto it (no division).
+  std::size_t wrapped(int a, int n) const noexcept {
+    return std::size_t(n < 0 ? n + cells_[a] : n >= cells_[a] ? n - cells_[a] : n);
   }
 
  private:

@@ -283,26 +283,58 @@ class verlet_list {
     if (use_cells) {
       bin(x, grid);
       if (options_.sort_particles) {
-        order_.resize(n);
-        std::iota(order_.begin(), order_.end(), 0u);
-        std::stable_sort(order_.begin(), order_.end(), [&](std::uint32_t a, std::uint32_t b) {
-          return cell_of_[a] < cell_of_[b];
-        });
+        // bin's members are the particles sorted by cell, stably (a counting sort)
+        order_ = cell_members_;
         p.permute(order_);
         ++reorders_;
-        bin(x, grid);
+        // the bins of the sorted particles: the same cells, members in index order
+        for (std::size_t k = 0; k < n; ++k) cell_members_[k] = cell_of_[order_[k]];
+        cell_of_.swap(cell_members_);
+        std::iota(cell_members_.begin(), cell_members_.end(), 0u);
       }
     }
 
     table_.start(n);
     const auto& radius = p.radii();
+    // the positions are wrapped into [0, L), so |x_i − x_j| < L on each axis and the nearest
+    // image shifts by at most one length: nearest_image's shift without its division (the two
+    // differ only at a separation of L/2, beyond the list's range)
+    const vec<double, D> half = 0.5 * l;
     auto consider = [&](std::size_t i, std::size_t j) {
-      const image_shift<D> m = nearest_image<D>(x[i], x[j], l);
-      const vec<double, D> r = x[i] - x[j] - shift_vector<D>(m, l);
+      image_shift<D> m;
+      double r2 = 0;
+      for (int a = 0; a < D; ++a) {
+        const double d = x[i][a] - x[j][a];
+        m[a] = std::int8_t(d > half[a] ? 1 : d < -half[a] ? -1 : 0);
+        const double r = d - double(m[a]) * l[a];
+        r2 += r * r;
+      }
       const double cut = double(radius[i]) + double(radius[j]) + skin_;
-      if (r.squaredNorm() < cut * cut) table_.add(std::uint32_t(i), std::uint32_t(j), m);
+      if (r2 < cut * cut) table_.add(std::uint32_t(i), std::uint32_t(j), m);
     };
-    for (std::size_t i = 0; i < n; ++i) {
+    // sorted, the members of a cell are the index run [cell_start_[c], cell_start_[c+1]), and the
+    // cells of a grid row are consecutive: the three cells of a row of the 3^D neighbourhood are
+    // one run where the row does not wrap. The pairs come in the same order either way.
+    const bool runs = use_cells && options_.sort_particles;
+    for (std::size_t i = 0; i < n && runs; ++i) {
+      const auto c = grid.cell_of(x[i]);
+      const int width = grid.cells()[0];
+      auto scan = [&](std::size_t from, std::size_t to) {
+        for (std::size_t j = std::max(from, i + 1); j < to; ++j) consider(i, j);
+      };
+      grid.for_each_row(c, [&](std::size_t row) {
+        if (c[0] > 0 && c[0] + 1 < width) {
+          scan(cell_start_[row + std::size_t(c[0] - 1)], cell_start_[row + std::size_t(c[0] + 2)]);
+        } else {
+          for (int o = -1; o <= 1; ++o) {
+            const std::size_t cell = row + grid.wrapped(0, c[0] + o);
+            scan(cell_start_[cell], cell_start_[cell + 1]);
+          }
+        }
+        return true;
+      });
+    }
+    for (std::size_t i = 0; i < n && !runs; ++i) {
       if (use_cells) {
         grid.for_each_neighbor(grid.cell_of(x[i]), [&](std::size_t cell) {
           for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
