@@ -126,7 +126,7 @@ TEST_CASE("recalled cycles: a repeating cycle's steps start from the last cycle'
                        invalid_input);
 }
 
-TEST_CASE("recalled cycles in 3D: the second cycle's steps from the first's minima") {
+TEST_CASE("recalled cycles in 3D: the third cycle's steps from the second's minima") {
   auto s = testing::random_disks<3>(150, 0.67, 127);
   {
     auto relax = testing::periodic_system<3>(s.lengths);
