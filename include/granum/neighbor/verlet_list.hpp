@@ -283,14 +283,12 @@ class verlet_list {
     if (use_cells) {
       bin(x, grid);
       if (options_.sort_particles) {
-        // bin's members are the particles sorted by cell, stably (a counting sort)
+        // bin's members are the particles sorted by cell, stably (a counting sort); sorted, the
+        // members of cell c are the indices [cell_start_[c], cell_start_[c+1]), which is all the
+        // search below reads
         order_ = cell_members_;
         p.permute(order_);
         ++reorders_;
-        // the bins of the sorted particles: the same cells, members in index order
-        for (std::size_t k = 0; k < n; ++k) cell_members_[k] = cell_of_[order_[k]];
-        cell_of_.swap(cell_members_);
-        std::iota(cell_members_.begin(), cell_members_.end(), 0u);
       }
     }
 
@@ -312,39 +310,42 @@ class verlet_list {
       const double cut = double(radius[i]) + double(radius[j]) + skin_;
       if (r2 < cut * cut) table_.add(std::uint32_t(i), std::uint32_t(j), m);
     };
-    // sorted, the members of a cell are the index run [cell_start_[c], cell_start_[c+1]), and the
-    // cells of a grid row are consecutive: the three cells of a row of the 3^D neighbourhood are
-    // one run where the row does not wrap. The pairs come in the same order either way.
-    const bool runs = use_cells && options_.sort_particles;
-    for (std::size_t i = 0; i < n && runs; ++i) {
-      const auto c = grid.cell_of(x[i]);
+    if (use_cells && options_.sort_particles) {
+      // sorted, the cells of a grid row are consecutive runs of indices: the three cells of a row
+      // of the 3^D neighbourhood are one run where the row does not wrap. The pairs come in the
+      // order of the unsorted search below.
       const int width = grid.cells()[0];
-      auto scan = [&](std::size_t from, std::size_t to) {
-        for (std::size_t j = std::max(from, i + 1); j < to; ++j) consider(i, j);
-      };
-      grid.for_each_row(c, [&](std::size_t row) {
-        if (c[0] > 0 && c[0] + 1 < width) {
-          scan(cell_start_[row + std::size_t(c[0] - 1)], cell_start_[row + std::size_t(c[0] + 2)]);
-        } else {
-          for (int o = -1; o <= 1; ++o) {
-            const std::size_t cell = row + grid.wrapped(0, c[0] + o);
-            scan(cell_start_[cell], cell_start_[cell + 1]);
-          }
-        }
-        return true;
-      });
-    }
-    for (std::size_t i = 0; i < n && !runs; ++i) {
-      if (use_cells) {
-        grid.for_each_neighbor(grid.cell_of(x[i]), [&](std::size_t cell) {
-          for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
-            const std::uint32_t j = cell_members_[k];
-            if (j > i) consider(i, j);
+      for (std::size_t i = 0; i < n; ++i) {
+        const auto c = grid.cell_of(x[i]);
+        auto scan = [&](std::size_t from, std::size_t to) {
+          for (std::size_t j = std::max(from, i + 1); j < to; ++j) consider(i, j);
+        };
+        grid.for_each_row(c, [&](std::size_t row) {
+          if (c[0] > 0 && c[0] + 1 < width) {
+            scan(cell_start_[row + std::size_t(c[0] - 1)],
+                 cell_start_[row + std::size_t(c[0] + 2)]);
+          } else {
+            for (int o = -1; o <= 1; ++o) {
+              const std::size_t cell = row + grid.wrapped(0, c[0] + o);
+              scan(cell_start_[cell], cell_start_[cell + 1]);
+            }
           }
           return true;
         });
-      } else {
-        for (std::size_t j = i + 1; j < n; ++j) consider(i, j);
+      }
+    } else {
+      for (std::size_t i = 0; i < n; ++i) {
+        if (use_cells) {
+          grid.for_each_neighbor(grid.cell_of(x[i]), [&](std::size_t cell) {
+            for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
+              const std::uint32_t j = cell_members_[k];
+              if (j > i) consider(i, j);
+            }
+            return true;
+          });
+        } else {
+          for (std::size_t j = i + 1; j < n; ++j) consider(i, j);
+        }
       }
     }
     table_.finish();
