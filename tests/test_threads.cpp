@@ -20,6 +20,24 @@ namespace granum_test_threads {
 using namespace granum;
 
 namespace {
+/// Particles of two runs (the same ids in the same order) whose position, velocity or force
+/// differ in any bit; and the two ledgers equal to the bit.
+template <class Particles>
+std::size_t differing_particles(const Particles& a, const Particles& b) {
+  std::size_t differing = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    REQUIRE(a.ids()[i] == b.ids()[i]);
+    differing += a.positions()[i] != b.positions()[i] || a.velocities()[i] != b.velocities()[i] ||
+                 a.forces()[i] != b.forces()[i];
+  }
+  return differing;
+}
+void check_same_ledger(const energy_ledger& a, const energy_ledger& b) {
+  CHECK(a.dissipated_dashpot == b.dissipated_dashpot);
+  CHECK(a.dissipated_background == b.dissipated_background);
+  CHECK(a.work == b.work);
+}
+
 /// The observers' contact sums of one run.
 struct observed {
   mat<double, 2> stress;
@@ -73,19 +91,11 @@ void compare_threads(damping::reference_frame frame) {
     CHECK(threaded_seen.fabric.coordination_without_rattlers ==
           serial_seen.fabric.coordination_without_rattlers);
     CHECK(threaded_seen.potential == serial_seen.potential);
-    std::size_t differing = 0;
-    for (std::size_t i = 0; i < serial.size(); ++i) {
-      REQUIRE(serial.ids()[i] == threaded.ids()[i]);
-      differing += serial.positions()[i] != threaded.positions()[i] ||
-                   serial.velocities()[i] != threaded.velocities()[i] ||
-                   serial.forces()[i] != threaded.forces()[i];
-    }
+    const std::size_t differing = differing_particles(serial, threaded);
     MESSAGE(threads << " threads vs 1 after 200 steps: " << differing << " of " << serial.size()
                     << " particles differ in any bit");
     CHECK(differing == 0);
-    CHECK(threaded_ledger.dissipated_dashpot == serial_ledger.dissipated_dashpot);
-    CHECK(threaded_ledger.dissipated_background == serial_ledger.dissipated_background);
-    CHECK(threaded_ledger.work == serial_ledger.work);
+    check_same_ledger(threaded_ledger, serial_ledger);
   }
   CHECK(serial_ledger.dissipated_dashpot > 0);
   CHECK(serial_ledger.dissipated_background > 0);
@@ -196,6 +206,78 @@ TEST_CASE("the explicit AVX2 pair loop reports an excessive overlap as the compi
       const double sign = p.ids()[i] % 2 == 0 ? -1.0 : 1.0;
       CHECK(std::abs(p.forces()[i][0] - sign * 1e4 * 0.012) <= 1e-9);
       CHECK(std::abs(p.forces()[i][1]) <= 1e-9);
+    }
+  }
+}
+
+TEST_CASE(
+    "members that wait only for what they read give one thread's bits, with rebuilds in the step") {
+  // a team of no more members than partitions runs the step without barriers while the list
+  // holds, and drops its pair pass when the skin check asks for a rebuild; a thin skin makes
+  // the list rebuild every few steps, inside the step
+  constexpr int D = 2;
+  const int n = 96;  // 9216 disks
+  const double r0 = 5e-3;
+  const auto start = testing::lattice_packing<double, D>(n, r0, 0.02, 0.1, 0.05, 0.05, 41);
+  using shear = boundary::pure_shear<D, boundary::symmetric_sine>;
+  const shear protocol(testing::cube<D>(n * 2 * r0 * 0.98), {0.01, 0.005});
+  neighbor::verlet_list_options list;
+  list.skin_fraction = 0.05;
+  auto run = [&](int threads, int partitions) {
+    auto p = start;
+    system_options o;
+    o.threads = threads;
+    o.force_partitions = partitions;
+    granum::particle_system sys(contact::linear_spring_dashpot<double>(1e4, 0.05),
+                                boundary::periodic_box<D, shear>(protocol),
+                                neighbor::verlet_list<D>(list),
+                                damping::background_friction<double>(0.01), o);
+    REQUIRE(integrate_steps(velocity_verlet{}, sys, p, 1e-5, 100).ok());
+    return std::make_tuple(p, sys.ledger(), sys.search().rebuild_count());
+  };
+  for (int partitions : {2, 3, 4}) {
+    const auto [serial, serial_ledger, serial_builds] = run(1, partitions);
+    MESSAGE(partitions << " partitions: " << serial_builds << " list builds in 100 steps");
+    // steps that rebuild and steps that do not
+    CHECK(serial_builds >= 10);
+    CHECK(serial_builds <= 60);
+    for (int threads = 2; threads <= partitions; ++threads) {
+      const auto [threaded, threaded_ledger, threaded_builds] = run(threads, partitions);
+      CHECK(threaded_builds == serial_builds);
+      CHECK(differing_particles(serial, threaded) == 0);
+      check_same_ledger(threaded_ledger, serial_ledger);
+    }
+  }
+}
+
+TEST_CASE("the kernel's blocks cover the particles once, in partitions of equal length") {
+  for (std::size_t n : {std::size_t(0), std::size_t(1), std::size_t(100), std::size_t(600),
+                        std::size_t(1000), std::size_t(9000), std::size_t(10007)}) {
+    for (std::size_t partitions : {1, 2, 3, 4}) {
+      const detail::particle_blocks blocks(n, partitions, 512);
+      CAPTURE(n);
+      CAPTURE(partitions);
+      // as many partitions as asked, but none for fewer particles than a block
+      CHECK(blocks.partitions == std::max<std::size_t>(1, std::min(partitions, (n + 511) / 512)));
+      std::size_t next = 0;
+      for (std::size_t b = 0; b < blocks.count(); ++b) {
+        CHECK(blocks.begin(b) == next);
+        CHECK(blocks.end(b) >= blocks.begin(b));
+        CHECK(blocks.end(b) - blocks.begin(b) <= 512);
+        next = blocks.end(b);
+      }
+      CHECK(next == n);
+      if (n == 0) {
+        CHECK(blocks.count() == 0);
+        continue;
+      }
+      for (std::size_t c = 0; c < blocks.partitions; ++c) {
+        CHECK(blocks.start(c) % 16 == 0);
+        CHECK(blocks.begin(c * blocks.per_partition) == blocks.start(c));
+        // the last partition holds the rest: fewer than 16 more per partition
+        CHECK(blocks.start(c + 1) - blocks.start(c) <=
+              n / blocks.partitions + 16 * blocks.partitions);
+      }
     }
   }
 }

@@ -18,17 +18,23 @@
 // divergence_overlap of the contact distance, the divergence guard of the drivers.
 //
 // The contact kernel (one per evaluation, two passes over the neighbour search's pair_table, in
-// fixed blocks of particles):
-//   1. pairs, by partition: the blocks are cut into system_options::force_partitions runs; for
-//      the pairs k = (i, j) whose first particle is in a block of partition c, in increasing k, the
-//      geometry (core/contact_geometry.hpp) and the law's force f_k n_k, scattered into the
-//      partition's own force array (F_i += f_k n_k, F_j −= f_k n_k), and the block's sums of the
-//      energy flows;
+// fixed blocks of particles): the particles are cut into system_options::force_partitions runs
+// of equal length, each into blocks (detail::particle_blocks);
+//   1. pairs, by partition: for the pairs k = (i, j) whose first particle is in a block of
+//      partition c, block by block (first the blocks whose pairs stay inside the partition, then
+//      those with a pair reaching beyond it) and in increasing k, the geometry
+//      (core/contact_geometry.hpp) and the law's force f_k n_k, scattered into the partition's own
+//      force array (F_i += f_k n_k, F_j −= f_k n_k), and the block's sums of the energy flows;
 //   2. particles: F_i = the partitions' arrays added in partition order, then background friction.
 // A thread works on whole partitions in pass 1 and on whole blocks in pass 2, no pass writes to
 // memory another thread writes, and block sums are added in block order, so forces, flows and
 // everything observed from them are bit-identical for any number of threads (they depend on the
 // number of partitions, which fixes the order of the sums).
+// In a step of a team with no more members than partitions, each member owns whole partitions
+// and their particles and waits only for what it reads (overlapped_step): since i < j, a pair
+// lies in the partition of its first particle and adds to particles at or after it, so a
+// member's kick, drift and inner blocks read only its own particles, its outer blocks wait for
+// the later members' drift, and its particle pass for the earlier members' pair pass.
 // Pass 1 has two forms, chosen when compiling (GRANUM_VECTOR_PAIRS): a branch-free loop over every
 // pair of the list, which the compiler vectorises with gathers, writes the pair forces and flows to
 // pair fields, which are then scattered (the faster form on AVX-512; it needs -fno-math-errno); or
@@ -52,6 +58,7 @@
 // velocity_verlet does.
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <concepts>
 #include <cstdint>
@@ -137,6 +144,34 @@ struct contact_view {
 };
 
 namespace detail {
+/// The kernel's particle blocks: n particles cut into `partitions` runs, all but the last of
+/// n/partitions particles rounded down to a multiple of 16 (so that each run of a particle array
+/// starts on a cache line of its own when the array does), the last of the rest; each run into
+/// the same number of blocks of at most `block` particles (the last ones shorter, possibly
+/// empty). The blocks depend on n, the partitions and the block length, never on the threads.
+struct particle_blocks {
+  std::size_t n = 0, partitions = 1, per_partition = 0, block = 1, run = 0;
+
+  particle_blocks(std::size_t particles, std::size_t requested, std::size_t block_length) noexcept
+      : n(particles), block(block_length) {
+    partitions = std::max<std::size_t>(1, std::min(requested, (n + block - 1) / block));
+    run = n / partitions / 16 * 16;
+    per_partition = (n - (partitions - 1) * run + block - 1) / block;
+  }
+  std::size_t count() const noexcept { return partitions * per_partition; }
+  /// First particle of partition c (n for c = partitions).
+  std::size_t start(std::size_t c) const noexcept { return c >= partitions ? n : c * run; }
+  std::size_t partition_of(std::size_t b) const noexcept { return b / per_partition; }
+  std::size_t begin(std::size_t b) const noexcept {
+    const std::size_t c = b / per_partition;
+    return std::min(c * run + (b - c * per_partition) * block, start(c + 1));
+  }
+  std::size_t end(std::size_t b) const noexcept {
+    const std::size_t c = b / per_partition;
+    return std::min(c * run + (b - c * per_partition + 1) * block, start(c + 1));
+  }
+};
+
 /// Fills the contact view of the touching pair (i, j) of geometry g and overlap rate δ̇ with the
 /// law's force, its conservative part, φ(δ) and φ''(δ) where the law has them.
 template <int D, class Law, class View>
@@ -376,8 +411,14 @@ class particle_system {
     } else {
       search_.update(p, box_);
     }
+    list_changed();
     compute_forces(p);
     previous_flows_ = flows_;
+  }
+
+  /// The kernel's particle blocks for n particles (the unit of work and of summation order).
+  detail::particle_blocks blocks_for(std::size_t n) const noexcept {
+    return {n, std::size_t(options_.force_partitions), particle_block};
   }
 
   /// Threads used for n particles: at least min_particles_per_thread each.
@@ -413,9 +454,9 @@ class particle_system {
       const std::size_t n = p.size();
       double* x = p.positions().data()->data();
       const vec<double, dimension> ratio = ratio_;
-      detail::for_blocks(detail::block_count(n, particle_block), [&](std::size_t b) {
-        const std::size_t end = std::min(n, (b + 1) * particle_block);
-        for (std::size_t i = b * particle_block; i < end; ++i)
+      const detail::particle_blocks layout = blocks_for(n);
+      detail::for_blocks(layout.count(), [&](std::size_t b) {
+        for (std::size_t i = layout.begin(b); i < layout.end(b); ++i)
           for (int a = 0; a < dimension; ++a) x[i * dimension + a] *= ratio[a];
       });
     }
@@ -426,24 +467,29 @@ class particle_system {
   void update_collective(particles_type& p) {
     if constexpr (requires { search_.moved_beyond(p, box_, 0.0, 0, 0); }) {
       const std::size_t n = p.size();
-      const std::size_t blocks = detail::block_count(n, particle_block);
+      const detail::particle_blocks layout = blocks_for(n);
       errors_.single([&] {
         allowed_ = search_.allowed_displacement(box_);
         rebuild_ = search_.built_size() != n || !(allowed_ > 0);
-        moved_.assign(blocks, {});
+        moved_.assign(layout.count(), {});
       });
       if (!rebuild_) {
-        detail::for_blocks(blocks, [&](std::size_t b) {
-          moved_[b].value = search_.moved_beyond(p, box_, allowed_, b * particle_block,
-                                                 std::min(n, (b + 1) * particle_block));
+        detail::for_blocks(layout.count(), [&](std::size_t b) {
+          moved_[b].value = search_.moved_beyond(p, box_, allowed_, layout.begin(b), layout.end(b));
         });
       }
       errors_.single([&] {
         for (const auto& m : moved_) rebuild_ = rebuild_ || m.value;
-        if (rebuild_) search_.rebuild(p, box_);
+        if (rebuild_) {
+          search_.rebuild(p, box_);
+          list_changed();
+        }
       });
     } else {
-      errors_.single([&] { search_.update(p, box_); });
+      errors_.single([&] {
+        search_.update(p, box_);
+        list_changed();
+      });
     }
   }
 
@@ -460,22 +506,10 @@ class particle_system {
   void forces_collective(particles_type& p, After& after, bool buffers_ready,
                          bool last_in_region = false) {
     if (errors_.failed()) return;
-    const bool full = !remaps_positions || options_.dashpot == dashpot_velocity::full;
-    const bool affine_friction =
-        Damping::enabled &&
-        remaps_positions == (friction_frame() == damping::reference_frame::absolute);
-    auto run = [&](auto track, auto dashpot_full, auto friction_term) {
+    with_kernel([&](auto track, auto dashpot_full, auto friction_term) {
       evaluate<decltype(track)::value, decltype(dashpot_full)::value,
                decltype(friction_term)::value>(p, after, buffers_ready, last_in_region);
-    };
-    auto with_friction = [&](auto track, auto dashpot_full) {
-      affine_friction ? run(track, dashpot_full, std::true_type{})
-                      : run(track, dashpot_full, std::false_type{});
-    };
-    auto with_dashpot = [&](auto track) {
-      full ? with_friction(track, std::true_type{}) : with_friction(track, std::false_type{});
-    };
-    options_.track_energy ? with_dashpot(std::true_type{}) : with_dashpot(std::false_type{});
+    });
   }
 
   /// The serial start of a step: moves the box to t and decides from the list's skin whether the
@@ -483,53 +517,53 @@ class particle_system {
   void begin_step(double t, const particles_type& p) {
     move_box(t);
     flows_pending_ = true;
+    ++step_number_;
+    const std::size_t n = p.size();
     if constexpr (checks_skin) {
       allowed_ = search_.allowed_displacement(box_);
-      rebuild_ = search_.built_size() != p.size() || !(allowed_ > 0);
-      moved_.assign(detail::block_count(p.size(), particle_block), {});
+      rebuild_ = search_.built_size() != n || !(allowed_ > 0);
+      moved_.assign(blocks_for(n).count(), {});
     }
+    if (progress_.size() < std::size_t(threads_for(n))) progress_.resize(threads_for(n));
     // the list may have changed since the buffers were sized (a restore, an update outside a
     // step); a rebuild in the step sizes them itself
-    if (pairs().particles() == p.size() && !buffers_fit(p.size())) resize_buffers(p.size());
+    if (pairs().particles() == n && !buffers_fit(n)) resize_buffers(n);
   }
 
-  /// The rest of the step begun by begin_step(t), collective, with two barriers
-  /// while the list holds: each particle block runs before(block, begin, end) (the stepper's kick
-  /// and drift), is remapped by the box and checked against the list's skin; every thread reads
-  /// the checks, and one rebuilds the list if a particle moved too far; the pair pass follows,
-  /// then the particle pass, where after(block, begin, end) runs on each block once its forces
-  /// are final, without a barrier (the region's end waits); close_step(dt) sums the flows.
+  /// The rest of the step begun by begin_step(t), collective: each particle block runs
+  /// before(block, begin, end) (the stepper's kick and drift), is remapped by the box and checked
+  /// against the list's skin; the pair pass follows, then the particle pass, where
+  /// after(block, begin, end) runs on each block once its forces are final; close_step(dt) sums
+  /// the flows. On a team of no more members than partitions, with a list that holds at the
+  /// start, the members wait only for what they read (overlapped_step); otherwise, or when the
+  /// skin check asks for a rebuild, every member waits for all at each phase.
   template <class Before, class After>
   void step_collective(particles_type& p, Before& before, After& after) {
     const std::size_t n = p.size();
-    const std::size_t blocks = detail::block_count(n, particle_block);
+    const detail::particle_blocks layout = blocks_for(n);
+    if constexpr (checks_skin) {
+      const std::size_t team = std::size_t(detail::team_size());
+      // begin_step sized the buffers for the list unless it must be rebuilt
+      if (team > 1 && team <= layout.partitions && !rebuild_ && !list_changed_ &&
+          progress_.size() >= team) {
+        with_kernel([&](auto track, auto dashpot_full, auto friction_term) {
+          overlapped_step<decltype(track)::value, decltype(dashpot_full)::value,
+                          decltype(friction_term)::value>(p, layout, before, after);
+        });
+        return;
+      }
+    }
     const vec<double, dimension> ratio = ratio_;
-    detail::for_blocks(blocks, [&](std::size_t b) {
-      const std::size_t begin = b * particle_block, end = std::min(n, begin + particle_block);
-      before(b, begin, end);
-      if constexpr (remaps_positions) {
-        double* x = p.positions().data()->data();
-        for (std::size_t i = begin; i < end; ++i)
-          for (int a = 0; a < dimension; ++a) x[i * dimension + a] *= ratio[a];
-      }
-      if constexpr (checks_skin) {
-        if (!rebuild_) moved_[b].value = search_.moved_beyond(p, box_, allowed_, begin, end);
-      }
+    detail::for_blocks(layout.count(), [&](std::size_t b) {
+      drift_block(p, b, layout.begin(b), layout.end(b), ratio, before);
     });
     if constexpr (checks_skin) {
       // every thread reads the same checks after the barrier, so all take the same branch
       bool rebuild = rebuild_;
       for (const auto& m : moved_) rebuild = rebuild || m.value;
-      if (rebuild)
-        errors_.single([&] {
-          search_.rebuild(p, box_);
-          resize_buffers(p.size());
-        });
+      if (rebuild) rebuild_in_step(p);
     } else {
-      errors_.single([&] {
-        search_.update(p, box_);
-        resize_buffers(p.size());
-      });
+      rebuild_in_step(p);
     }
     if (errors_.failed()) return;
     forces_collective(p, after, true, true);
@@ -589,6 +623,7 @@ class particle_system {
                      s.previous_flows.background, s.previous_flows.box})
       require_finite("system state: an energy ledger or flow entry", x);
     detail::restore_box_and_search(box_, search_, s, p, [] {});
+    list_changed();
     ledger_ = s.ledger;
     flows_ = s.flows;
     flows_pending_ = false;
@@ -660,13 +695,14 @@ class particle_system {
       for_each_contact(p, [&](const contact_view<dimension>& c) { fn(total, c); });
       return total;
     }
-    const std::size_t blocks = detail::block_count(n, particle_block);
+    const detail::particle_blocks layout = blocks_for(n);
+    const std::size_t blocks = layout.count();
     const std::uint32_t* rows = table.row_offsets().data();
     std::vector<Acc> partial(blocks, zero);
     std::vector<std::exception_ptr> errors(blocks);
     auto block = [&](std::size_t b) {
       try {
-        contacts_between(p, rows[b * particle_block], rows[std::min(n, (b + 1) * particle_block)],
+        contacts_between(p, rows[layout.begin(b)], rows[layout.end(b)],
                          [&](const contact_view<dimension>& c) { fn(partial[b], c); });
       } catch (...) {
         errors[b] = std::current_exception();
@@ -718,6 +754,114 @@ class particle_system {
 #endif
 
  private:
+  /// Calls run(track, dashpot_full, friction_term) with the kernel's compile-time choices for
+  /// the options (std::true_type or std::false_type each): energy tracking, the dashpot on the
+  /// full normal velocity, background friction against the affine flow.
+  template <class Run>
+  void with_kernel(Run&& run) {
+    const bool full = !remaps_positions || options_.dashpot == dashpot_velocity::full;
+    const bool affine_friction =
+        Damping::enabled &&
+        remaps_positions == (friction_frame() == damping::reference_frame::absolute);
+    auto with_friction = [&](auto track, auto dashpot_full) {
+      affine_friction ? run(track, dashpot_full, std::true_type{})
+                      : run(track, dashpot_full, std::false_type{});
+    };
+    auto with_dashpot = [&](auto track) {
+      full ? with_friction(track, std::true_type{}) : with_friction(track, std::false_type{});
+    };
+    options_.track_energy ? with_dashpot(std::true_type{}) : with_dashpot(std::false_type{});
+  }
+
+  /// Marks the list as changed: the kernel's buffers and the blocks' crossing flags follow it at
+  /// the next resize_buffers.
+  void list_changed() noexcept {
+    list_changed_ = true;
+  }
+
+  /// The step's first phase on particle block b, [begin, end): before(b, begin, end), the
+  /// remap by the box, the check against the skin.
+  template <class Before>
+  void drift_block(particles_type& p, std::size_t b, std::size_t begin, std::size_t end,
+                   const vec<double, dimension>& ratio, Before& before) {
+    before(b, begin, end);
+    if constexpr (remaps_positions) {
+      double* x = p.positions().data()->data();
+      for (std::size_t i = begin; i < end; ++i)
+        for (int a = 0; a < dimension; ++a) x[i * dimension + a] *= ratio[a];
+    }
+    if constexpr (checks_skin) {
+      if (!rebuild_) moved_[b].value = search_.moved_beyond(p, box_, allowed_, begin, end);
+    }
+  }
+
+  /// A step's update of the list (collective: member 0 rebuilds, the others wait).
+  void rebuild_in_step(particles_type& p) {
+    errors_.single([&] {
+      if constexpr (checks_skin) {
+        search_.rebuild(p, box_);
+      } else {
+        search_.update(p, box_);
+      }
+      list_changed();
+      resize_buffers(p.size());
+    });
+  }
+
+  /// The step after begin_step on a team of T members and P ≥ T partitions, without a barrier
+  /// while the list holds. Member m owns partitions [m P/T, (m+1) P/T) and their particles, and
+  /// waits only for what it reads:
+  ///   1. kick, drift, remap and skin check of its particles (reads only its own);
+  ///   2. pass 1 of its partitions: first the blocks whose pairs stay inside their partition
+  ///      (a pair i < j lies in the partition of i, so these read only the member's own
+  ///      particles), then, once the later members have drifted, the blocks with a pair
+  ///      reaching beyond (crossing_);
+  ///   3. once the earlier members' pass 1 is done (they add into partitions before its own, to
+  ///      particles up to any index) and every member has drifted, the skin checks of all; if one
+  ///      asks for a rebuild, every member drops the pass: a barrier, the rebuild, and the pass
+  ///      again as step_collective's;
+  ///   4. pass 2 and after(…) on its particles (the later members add only to their own).
+  /// The blocks and the order of every sum are those of the other paths, so the results are.
+  template <bool Track, bool DashpotFull, bool AffineFriction, class Before, class After>
+  void overlapped_step(particles_type& p, const detail::particle_blocks& layout, Before& before,
+                       After& after) {
+    const std::size_t team = std::size_t(detail::team_size());
+    const std::size_t m = std::size_t(detail::current_member.index);
+    const std::size_t first = m * layout.partitions / team;
+    const std::size_t last = (m + 1) * layout.partitions / team;
+    const std::uint64_t step = step_number_;
+    const vec<double, dimension> ratio = ratio_;
+    for (std::size_t b = first * layout.per_partition; b < last * layout.per_partition; ++b)
+      drift_block(p, b, layout.begin(b), layout.end(b), ratio, before);
+    progress_[m].drifted.store(step, std::memory_order_release);
+    auto pass_1 = [&](bool crossing) {
+      for (std::size_t c = first; c < last; ++c)
+        for (std::size_t b = c * layout.per_partition; b < (c + 1) * layout.per_partition; ++b)
+          if (bool(crossing_[b]) == crossing)
+            pair_pass<Track, DashpotFull>(p, b, partial_force_[c].data(), scratch_[c]);
+    };
+    pass_1(false);
+    for (std::size_t k = m + 1; k < team; ++k) detail::wait_until(progress_[k].drifted, step);
+    pass_1(true);
+    progress_[m].paired.store(step, std::memory_order_release);
+    for (std::size_t k = 0; k < m; ++k) detail::wait_until(progress_[k].paired, step);
+    bool rebuild = false;
+    for (const auto& moved : moved_) rebuild = rebuild || moved.value;
+    if (rebuild) {
+      // the pass ran on a list that no longer holds: every member drops it (the rebuild clears
+      // the partitions' sums)
+      detail::team_barrier();
+      rebuild_in_step(p);
+      if (errors_.failed()) return;
+      forces_collective(p, after, true, true);
+      return;
+    }
+    for (std::size_t b = first * layout.per_partition; b < last * layout.per_partition; ++b) {
+      particle_pass<Track, AffineFriction>(p, b, layout);
+      after(b, layout.begin(b), layout.end(b));
+    }
+  }
+
   /// fn(contact_view) for the contacts among the pairs [begin, end) of the table.
   template <class Fn>
   void contacts_between(const particles_type& p, std::size_t begin, std::size_t end,
@@ -781,10 +925,11 @@ class particle_system {
   /// writes the row-order field first, without branches, and scatter_rows distributes it;
   /// otherwise one scalar loop skips the pairs apart and adds to F_i and subtracts from F_j in
   /// increasing k. Either way one binary runs one arithmetic for any number of threads, so that
-  /// the sums agree to the bit.
+  /// the sums agree to the bit. Never inlined: its loops compile the same whatever calls it.
   template <bool Track, bool DashpotFull>
-  void pair_pass(const particles_type& p, std::size_t b, scalar_type* __restrict force,
-                 [[maybe_unused]] pair_scratch& scratch) {
+  [[gnu::noinline]] void pair_pass(const particles_type& p, std::size_t b,
+                                   scalar_type* __restrict force,
+                                   [[maybe_unused]] pair_scratch& scratch) {
     const std::size_t n = p.size();
     const auto [begin, end] = block_pairs(n, b);
 #if GRANUM_VECTOR_PAIRS
@@ -967,11 +1112,11 @@ class particle_system {
   /// zero when the next pass 1 starts: the thread that reads a particle's sums also clears them,
   /// and no thread writes a whole array of them.
   template <bool Track, bool AffineFriction>
-  void particle_pass(particles_type& p, std::size_t b, std::size_t partitions) {
+  void particle_pass(particles_type& p, std::size_t b, const detail::particle_blocks& layout) {
     using S = scalar_type;
     constexpr int D = dimension;
-    const std::size_t n = p.size();
-    const std::size_t begin = b * particle_block, end = std::min(n, begin + particle_block);
+    const std::size_t partitions = layout.partitions;
+    const std::size_t begin = layout.begin(b), end = layout.end(b);
     S* __restrict force = p.forces().data()->data();
     double background = 0;
     for (std::size_t i = begin; i < end; ++i) {
@@ -1011,19 +1156,26 @@ class particle_system {
   template <bool Track, bool DashpotFull, bool AffineFriction, class After>
   void evaluate(particles_type& p, After& after, bool buffers_ready, bool last_in_region) {
     const std::size_t n = p.size();
-    const std::size_t blocks = detail::block_count(n, particle_block);
-    const std::size_t partitions = partition_count(blocks);
-    if (!buffers_ready) errors_.single([&] { resize_buffers(n); });
-    // pass 1 by partition: its blocks in order, scattered into the partition's own sums (zero
-    // here: resize_buffers sets them, each particle pass clears them)
+    const detail::particle_blocks layout = blocks_for(n);
+    const std::size_t blocks = layout.count(), partitions = layout.partitions;
+    if (!buffers_ready)
+      errors_.single([&] {
+        if (!buffers_fit(n)) resize_buffers(n);
+      });
+    // pass 1 by partition, scattered into the partition's own sums (zero here: resize_buffers
+    // sets them, each particle pass clears them): the blocks whose pairs stay inside the
+    // partition, then those with a pair reaching beyond it, each in order (overlapped_step's
+    // order)
     auto partition = [&](std::size_t c) {
       scalar_type* force = partial_force_[c].data();
-      for (std::size_t b = c * blocks / partitions; b < (c + 1) * blocks / partitions; ++b)
-        pair_pass<Track, DashpotFull>(p, b, force, scratch_[c]);
+      for (const bool crossing : {false, true})
+        for (std::size_t b = c * layout.per_partition; b < (c + 1) * layout.per_partition; ++b)
+          if (bool(crossing_[b]) == crossing)
+            pair_pass<Track, DashpotFull>(p, b, force, scratch_[c]);
     };
     auto finish = [&](std::size_t b) {
-      particle_pass<Track, AffineFriction>(p, b, partitions);
-      after(b, b * particle_block, std::min(n, (b + 1) * particle_block));
+      particle_pass<Track, AffineFriction>(p, b, layout);
+      after(b, layout.begin(b), layout.end(b));
     };
     if (detail::team_size() == 1) {
       for (std::size_t c = 0; c < partitions; ++c) partition(c);
@@ -1139,8 +1291,8 @@ class particle_system {
   template <bool Forces, bool Energy>
   void static_evaluation(const particles_type& p, double* force, static_sums& out) {
     const std::size_t n = p.size();
-    const std::size_t blocks = detail::block_count(n, particle_block);
-    const std::size_t partitions = partition_count(blocks);
+    const detail::particle_blocks layout = blocks_for(n);
+    const std::size_t blocks = layout.count(), partitions = layout.partitions;
     // buffers: each partition's scratch holds the largest block's pairs
     const std::size_t largest = largest_block_pairs(n);
     static_scratch_.resize(partitions);
@@ -1158,12 +1310,12 @@ class particle_system {
     auto partition = [&](std::size_t c) {
       double* target = nullptr;
       if constexpr (Forces) target = static_partial_[c].data();
-      for (std::size_t b = c * blocks / partitions; b < (c + 1) * blocks / partitions; ++b)
+      for (std::size_t b = c * layout.per_partition; b < (c + 1) * layout.per_partition; ++b)
         static_pair_pass<Forces, Energy>(p, b, target, static_scratch_[c], static_blocks_[b]);
     };
     auto finish = [&](std::size_t b) {
-      const std::size_t begin = b * particle_block * dimension;
-      const std::size_t end = std::min(n, (b + 1) * particle_block) * dimension;
+      const std::size_t begin = layout.begin(b) * dimension;
+      const std::size_t end = layout.end(b) * dimension;
       double* __restrict first = static_partial_[0].data();
       for (std::size_t m = begin; m < end; ++m) force[m] = first[m];
       std::fill(first + begin, first + end, 0.0);
@@ -1208,11 +1360,12 @@ class particle_system {
     constexpr int D = dimension;
     const std::uint32_t* __restrict rows = pairs().row_offsets().data();
     const std::uint32_t* __restrict second = pairs().second();
-    const std::size_t last = std::min(n, (b + 1) * particle_block);
+    const detail::particle_blocks layout = blocks_for(n);
+    const std::size_t last = layout.end(b);
 #if GRANUM_PAIR_AVX2
     if constexpr (D == 2 && std::is_same_v<S, double>) {
       // a particle's two components as one vector (the compiler keeps them scalar)
-      for (std::size_t i = b * particle_block; i < last; ++i) {
+      for (std::size_t i = layout.begin(b); i < last; ++i) {
         __m128d sum = _mm_setzero_pd();
         for (std::size_t k = rows[i]; k < rows[i + 1]; ++k) {
           const __m128d fk = _mm_loadu_pd(pair_force + (k - begin) * 2);
@@ -1225,7 +1378,7 @@ class particle_system {
       return;
     }
 #endif
-    for (std::size_t i = b * particle_block; i < last; ++i) {
+    for (std::size_t i = layout.begin(b); i < last; ++i) {
       S sum[D] = {};
       for (std::size_t k = rows[i]; k < rows[i + 1]; ++k) {
         // through a pointer to j's D-vector: adjacent components to the compiler, which then
@@ -1241,31 +1394,34 @@ class particle_system {
 
   /// The pairs [begin, end) of the table whose first particle is in block b (n particles).
   std::pair<std::size_t, std::size_t> block_pairs(std::size_t n, std::size_t b) const noexcept {
-    const std::uint32_t* rows = pairs().row_offsets().data();
-    return {rows[std::min(n, b * particle_block)], rows[std::min(n, (b + 1) * particle_block)]};
+    return block_pairs(blocks_for(n), b);
   }
-
-  /// Partitions of pass 1 for `blocks` blocks: options().force_partitions, at most one per block.
-  std::size_t partition_count(std::size_t blocks) const noexcept {
-    return std::max<std::size_t>(1, std::min<std::size_t>(options_.force_partitions, blocks));
+  std::pair<std::size_t, std::size_t> block_pairs(const detail::particle_blocks& layout,
+                                                  std::size_t b) const noexcept {
+    const std::uint32_t* rows = pairs().row_offsets().data();
+    return {rows[layout.begin(b)], rows[layout.end(b)]};
   }
 
   /// The most pairs any particle block of the table (built for n particles) owns.
   std::size_t largest_block_pairs(std::size_t n) const {
+    const detail::particle_blocks layout = blocks_for(n);
     std::size_t largest = 0;
-    for (std::size_t b = 0; b < detail::block_count(n, particle_block); ++b) {
-      const auto [begin, end] = block_pairs(n, b);
+    for (std::size_t b = 0; b < layout.count(); ++b) {
+      const auto [begin, end] = block_pairs(layout, b);
       largest = std::max(largest, end - begin);
     }
     return largest;
   }
 
-  /// Whether the kernel's buffers fit the pair table (built for n particles): a list restored
-  /// or rebuilt outside a step may need larger ones.
+  /// Whether the kernel's buffers fit the pair table (built for n particles) and follow its last
+  /// change: a list restored or rebuilt outside a step may need larger ones.
   bool buffers_fit(std::size_t n) const {
-    const std::size_t blocks = detail::block_count(n, particle_block);
-    if (block_flows_.size() != blocks || scratch_.size() != partition_count(blocks)) return false;
-    if (partial_force_.size() != partition_count(blocks)) return false;
+    if (list_changed_) return false;
+    const detail::particle_blocks layout = blocks_for(n);
+    const std::size_t blocks = layout.count();
+    if (block_flows_.size() != blocks || crossing_.size() != blocks) return false;
+    if (scratch_.size() != layout.partitions || partial_force_.size() != layout.partitions)
+      return false;
     for (const auto& f : partial_force_)
       if (f.size() != n * std::size_t(dimension)) return false;
 #if GRANUM_VECTOR_PAIRS
@@ -1276,9 +1432,12 @@ class particle_system {
     return true;
   }
 
+  /// Sizes the kernel's buffers for the pair table (built for n particles), clears the
+  /// partitions' sums and marks the blocks with a pair that reaches beyond their partition.
   void resize_buffers(std::size_t n) {
-    const std::size_t blocks = detail::block_count(n, particle_block);
-    scratch_.resize(partition_count(blocks));
+    const detail::particle_blocks layout = blocks_for(n);
+    const std::size_t blocks = layout.count();
+    scratch_.resize(layout.partitions);
 #if GRANUM_VECTOR_PAIRS
     // each partition's scratch holds the largest block's pairs: it stays in the cache between
     // pair_forces and the scatter, and no field of all pairs goes through memory
@@ -1291,9 +1450,22 @@ class particle_system {
 #endif
     }
 #endif
-    partial_force_.resize(partition_count(blocks));
+    partial_force_.resize(layout.partitions);
     for (auto& f : partial_force_) f.assign(n * std::size_t(dimension), scalar_type(0));
     block_flows_.assign(blocks, {});
+    crossing_.assign(blocks, 0);
+    if constexpr (checks_skin) {
+      // a search that updates every step keeps all blocks in order (the overlapped step needs a
+      // list that holds for many steps)
+      const std::uint32_t* second = pairs().second();
+      for (std::size_t b = 0; b < blocks; ++b) {
+        const std::size_t end = layout.start(layout.partition_of(b) + 1);
+        const auto [first_pair, last_pair] = block_pairs(layout, b);
+        for (std::size_t k = first_pair; k < last_pair && !crossing_[b]; ++k)
+          crossing_[b] = second[k] >= end;
+      }
+    }
+    list_changed_ = false;
   }
 
   Law law_;
@@ -1311,6 +1483,24 @@ class particle_system {
   bool rebuild_ = false;
   bool flows_pending_ = false;  // a step_collective's flows, summed by close_step
   std::vector<detail::own_line<bool>> moved_;  // per block: a particle moved beyond the skin
+  // per block: a pair reaches beyond the block's partition (resize_buffers)
+  std::vector<std::uint8_t> crossing_;
+  bool list_changed_ = true;  // since resize_buffers
+  // the overlapped step's progress: per member, the last step whose drift and whose pass 1 it
+  // finished (copies start afresh)
+  struct alignas(64) member_progress {
+    std::atomic<std::uint64_t> drifted{0};
+    alignas(64) std::atomic<std::uint64_t> paired{0};
+    member_progress() = default;
+    member_progress(const member_progress&) noexcept {}
+    member_progress& operator=(const member_progress&) noexcept {
+      drifted.store(0, std::memory_order_relaxed);
+      paired.store(0, std::memory_order_relaxed);
+      return *this;
+    }
+  };
+  std::vector<member_progress> progress_;
+  std::uint64_t step_number_ = 0;      // steps begun (begin_step)
   std::vector<pair_scratch> scratch_;  // one per partition
   std::vector<std::vector<scalar_type>> partial_force_;  // one per partition, zero between passes
   // each block's flows, on a cache line of its own: the threads write theirs at once

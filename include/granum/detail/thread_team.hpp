@@ -18,6 +18,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <exception>
 #include <memory>
 #include <thread>
@@ -58,6 +59,25 @@ inline void wait_for_change(const std::atomic<unsigned>& word, unsigned seen,
   sleepers.fetch_add(1, std::memory_order_seq_cst);
   while (word.load(std::memory_order_seq_cst) == seen) word.wait(seen, std::memory_order_seq_cst);
   sleepers.fetch_sub(1, std::memory_order_relaxed);
+}
+
+/// Waits until word holds at least value (acquire): spins for 200 µs, as a barrier does, then
+/// yields. For waits within a region, where the awaited member is working, not asleep.
+inline void wait_until(const std::atomic<std::uint64_t>& word, std::uint64_t value) noexcept {
+  if (word.load(std::memory_order_acquire) >= value) return;
+  const auto start = std::chrono::steady_clock::now();
+  bool spinning = true;
+  for (;;) {
+    for (int k = 0; k < 256; ++k) {
+      if (word.load(std::memory_order_acquire) >= value) return;
+      if (spinning) spin_pause();
+    }
+    if (spinning) {
+      spinning = std::chrono::steady_clock::now() - start < std::chrono::microseconds(200);
+    } else {
+      std::this_thread::yield();
+    }
+  }
 }
 
 /// Stores value into word (release) and wakes the waiters asleep on it.

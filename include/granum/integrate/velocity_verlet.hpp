@@ -29,8 +29,7 @@ struct velocity_verlet {
     const S half = S(0.5 * dt);
     const std::size_t n = p.size();
     if constexpr (requires { sys.forces_collective(p); }) {
-      const std::size_t blocks = detail::block_count(n, System::particle_block);
-      std::vector<double> kinetic(blocks, 0.0);
+      std::vector<double> kinetic(sys.blocks_for(n).count(), 0.0);
       auto kick_drift = [&](std::size_t, std::size_t begin, std::size_t end) {
         double* x = p.positions().data()->data();
         S* v = p.velocities().data()->data();
