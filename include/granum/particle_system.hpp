@@ -1355,7 +1355,7 @@ class particle_system {
   /// row is summed in registers and added to it once, so that only the second particles' forces
   /// are read and written per pair.
   template <class S>
-  void scatter_rows(std::size_t b, std::size_t n, std::size_t begin, const S* __restrict pair_force,
+  GRANUM_ALIGNED_LOOPS void scatter_rows(std::size_t b, std::size_t n, std::size_t begin, const S* __restrict pair_force,
                     S* __restrict force) const noexcept {
     constexpr int D = dimension;
     const std::uint32_t* __restrict rows = pairs().row_offsets().data();

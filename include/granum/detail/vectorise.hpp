@@ -19,6 +19,15 @@
 #else
 #define GRANUM_IVDEP
 #endif
+// GRANUM_ALIGNED_LOOPS: a function whose short hot loops start on a 64-byte boundary (GCC). The
+// scatter of the pair forces is a loop of a dozen instructions; where a build happened to place it
+// across a 64-byte boundary it ran at half speed (measured: a step of 9 000 disks 133 µs against
+// 111 µs, the same code at another address), and GCC aligns loops to 16 bytes only.
+#if defined(__GNUC__) && !defined(__clang__)
+#define GRANUM_ALIGNED_LOOPS __attribute__((optimize("align-loops=64")))
+#else
+#define GRANUM_ALIGNED_LOOPS
+#endif
 // GRANUM_PAIR_SIMD: the vector pair loops sum in the loop, in vector lanes (an OpenMP simd
 // reduction: one order of summation per binary, whatever the thread count). Without OpenMP the
 // kernel's loop writes each pair's flows and sums them after it, in pair order; the landscape's
