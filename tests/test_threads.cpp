@@ -233,17 +233,22 @@ TEST_CASE(
                                 neighbor::verlet_list<D>(list),
                                 damping::background_friction<double>(0.01), o);
     REQUIRE(integrate_steps(velocity_verlet{}, sys, p, 1e-5, 100).ok());
-    return std::make_tuple(p, sys.ledger(), sys.search().rebuild_count());
+    return std::make_tuple(p, sys.ledger(), sys.search().rebuild_count(), sys.overlapped_steps());
   };
   for (int partitions : {2, 3, 4}) {
-    const auto [serial, serial_ledger, serial_builds] = run(1, partitions);
+    const auto [serial, serial_ledger, serial_builds, serial_overlapped] = run(1, partitions);
+    CHECK(serial_overlapped == 0);
     MESSAGE(partitions << " partitions: " << serial_builds << " list builds in 100 steps");
     // steps that rebuild and steps that do not
     CHECK(serial_builds >= 10);
     CHECK(serial_builds <= 60);
     for (int threads = 2; threads <= partitions; ++threads) {
-      const auto [threaded, threaded_ledger, threaded_builds] = run(threads, partitions);
+      const auto [threaded, threaded_ledger, threaded_builds, overlapped] =
+          run(threads, partitions);
       CHECK(threaded_builds == serial_builds);
+      // every step whose list held ran without barriers, every other rebuilt it (the first
+      // build is prepare's)
+      CHECK(overlapped == 100 - (threaded_builds - 1));
       CHECK(differing_particles(serial, threaded) == 0);
       check_same_ledger(threaded_ledger, serial_ledger);
     }

@@ -569,6 +569,9 @@ class particle_system {
     forces_collective(p, after, true, true);
   }
 
+  /// Steps whose threads waited only for what they read (overlapped_step; none on one thread).
+  std::uint64_t overlapped_steps() const noexcept { return overlapped_steps_; }
+
   /// Whether the last collective call failed (its exception is rethrown by rethrow_if_failed).
   bool failed() const noexcept {
     return errors_.failed();
@@ -836,9 +839,7 @@ class particle_system {
     progress_[m].drifted.store(step, std::memory_order_release);
     auto pass_1 = [&](bool crossing) {
       for (std::size_t c = first; c < last; ++c)
-        for (std::size_t b = c * layout.per_partition; b < (c + 1) * layout.per_partition; ++b)
-          if (bool(crossing_[b]) == crossing)
-            pair_pass<Track, DashpotFull>(p, b, partial_force_[c].data(), scratch_[c]);
+        partition_pass<Track, DashpotFull>(p, layout, c, crossing);
     };
     pass_1(false);
     for (std::size_t k = m + 1; k < team; ++k) detail::wait_until(progress_[k].drifted, step);
@@ -860,6 +861,18 @@ class particle_system {
       particle_pass<Track, AffineFriction>(p, b, layout);
       after(b, layout.begin(b), layout.end(b));
     }
+    if (m == 0) ++overlapped_steps_;
+  }
+
+  /// Pass 1 on the blocks of partition c whose pairs reach beyond it (crossing) or stay inside
+  /// it, in order, into the partition's sums: every path takes a partition's inner blocks first,
+  /// so that the order of its sums is one.
+  template <bool Track, bool DashpotFull>
+  void partition_pass(const particles_type& p, const detail::particle_blocks& layout,
+                      std::size_t c, bool crossing) {
+    for (std::size_t b = c * layout.per_partition; b < (c + 1) * layout.per_partition; ++b)
+      if (bool(crossing_[b]) == crossing)
+        pair_pass<Track, DashpotFull>(p, b, partial_force_[c].data(), scratch_[c]);
   }
 
   /// fn(contact_view) for the contacts among the pairs [begin, end) of the table.
@@ -1167,11 +1180,8 @@ class particle_system {
     // partition, then those with a pair reaching beyond it, each in order (overlapped_step's
     // order)
     auto partition = [&](std::size_t c) {
-      scalar_type* force = partial_force_[c].data();
-      for (const bool crossing : {false, true})
-        for (std::size_t b = c * layout.per_partition; b < (c + 1) * layout.per_partition; ++b)
-          if (bool(crossing_[b]) == crossing)
-            pair_pass<Track, DashpotFull>(p, b, force, scratch_[c]);
+      partition_pass<Track, DashpotFull>(p, layout, c, false);
+      partition_pass<Track, DashpotFull>(p, layout, c, true);
     };
     auto finish = [&](std::size_t b) {
       particle_pass<Track, AffineFriction>(p, b, layout);
@@ -1500,7 +1510,8 @@ class particle_system {
     }
   };
   std::vector<member_progress> progress_;
-  std::uint64_t step_number_ = 0;      // steps begun (begin_step)
+  std::uint64_t step_number_ = 0;       // steps begun (begin_step)
+  std::uint64_t overlapped_steps_ = 0;  // of them, run without barriers (member 0 counts)
   std::vector<pair_scratch> scratch_;  // one per partition
   std::vector<std::vector<scalar_type>> partial_force_;  // one per partition, zero between passes
   // each block's flows, on a cache line of its own: the threads write theirs at once
