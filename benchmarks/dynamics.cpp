@@ -11,6 +11,9 @@
 //   step              one velocity Verlet step with the box deforming, N = 1e3 … 1e6 (tiles of a
 //                     relaxed packing), 1 and 2 threads: cost per particle-step and its scaling;
 //                     simd:0 rows run the compiler's pair loop in place of the explicit AVX2 one
+//   step_speedup      two threads against one on one system, in alternating batches of steps
+//                     in one process, so that both see the same load from the machine's other
+//                     work: per-step time of each one's fastest batch and the ratios
 //   region_sync       one parallel region of two threads with two barriers and no work, the
 //                     synchronisation a step pays: granum's thread team (team:1) against an
 //                     OpenMP region (team:0, the runtime the step ran on before)
@@ -27,6 +30,7 @@
 #include <granum/prepare/random_packing.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <numeric>
@@ -200,6 +204,51 @@ void step(benchmark::State& state) {
   time_steps(state, sys, p);
   state.counters["threads"] = sys.threads_for(p.size());
   state.counters["builds"] = double(sys.search().rebuild_count());
+}
+
+/// Two threads against one on the same system and packing (9 000 disks for N:10000, as step's),
+/// in alternating batches of 100 steps: on a shared machine a core's speed moves by tens of per
+/// cent within seconds, and batches side by side see the same load. Counters: t1_us and t2_us,
+/// the per-step time of each one's fastest batch; speedup_best = t1_us / t2_us; speedup_paired,
+/// the median over rounds of the ratio of a round's two batches. Each batch starts with one step
+/// not timed (the team's worker wakes from its sleep there).
+void step_speedup(benchmark::State& state) {
+  const auto& pk = packing_of<double, 2>(state.range(0));
+  auto p = pk.particles;
+  auto sys =
+      seed_system(pk, seed_law<double, 2>(), damping::background_friction<double>(0.0294), true, 1);
+  sys.prepare(p);
+  const double dt = 1.3e-5;
+  double t = 0;
+  velocity_verlet stepper;
+  constexpr int batch = 100;
+  auto run = [&](int threads) {
+    sys.set_threads(threads);
+    benchmark::DoNotOptimize(stepper.do_step(sys, p, t, dt));
+    t += dt;
+    const auto start = std::chrono::steady_clock::now();
+    for (int k = 0; k < batch; ++k) {
+      benchmark::DoNotOptimize(stepper.do_step(sys, p, t, dt));
+      t += dt;
+    }
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / batch;
+  };
+  std::vector<double> one, two, paired;
+  for (auto _ : state) {
+    one.push_back(run(1));
+    two.push_back(run(2));
+    paired.push_back(one.back() / two.back());
+  }
+  const double t1 = *std::min_element(one.begin(), one.end());
+  const double t2 = *std::min_element(two.begin(), two.end());
+  std::nth_element(paired.begin(), paired.begin() + std::ptrdiff_t(paired.size() / 2),
+                   paired.end());
+  state.counters["t1_us"] = 1e6 * t1;
+  state.counters["t2_us"] = 1e6 * t2;
+  state.counters["speedup_best"] = t1 / t2;
+  state.counters["speedup_paired"] = paired[paired.size() / 2];
+  state.counters["threads"] = sys.threads_for(p.size());
+  state.SetItemsProcessed(state.iterations() * 2 * (batch + 1) * std::int64_t(p.size()));
 }
 
 #if GRANUM_VECTOR_PAIRS
@@ -485,6 +534,7 @@ BENCHMARK(step<double, 3>)
     ->UseRealTime();
 BENCHMARK(frictional_step<double, 2>)->Arg(10000)->ArgName("N")->UseRealTime();
 BENCHMARK(frictional_step<double, 3>)->Arg(10000)->ArgName("N")->UseRealTime();
+BENCHMARK(step_speedup)->Arg(10000)->ArgName("N")->UseRealTime()->MinTime(3.0);
 BENCHMARK(region_sync)->Arg(0)->Arg(1)->ArgName("team")->UseRealTime();
 BENCHMARK(step_order)
     ->ArgsProduct({{10000, 1000000}, {0, 1}})

@@ -25,7 +25,9 @@
 //      those with a pair reaching beyond it) and in increasing k, the geometry
 //      (core/contact_geometry.hpp) and the law's force f_k n_k, scattered into the partition's own
 //      force array (F_i += f_k n_k, F_j −= f_k n_k), and the block's sums of the energy flows;
-//   2. particles: F_i = the partitions' arrays added in partition order, then background friction.
+//   2. particles: F_i = the arrays of the partitions up to its own added in partition order, then
+//      background friction (a partition's pass 1 clears its sums of the later partitions' particles
+//      it reaches, the particle pass those of its own).
 // A thread works on whole partitions in pass 1 and on whole blocks in pass 2, no pass writes to
 // memory another thread writes, and block sums are added in block order, so forces, flows and
 // everything observed from them are bit-identical for any number of threads (they depend on the
@@ -867,9 +869,16 @@ class particle_system {
   /// Pass 1 on the blocks of partition c whose pairs reach beyond it (crossing) or stay inside
   /// it, in order, into the partition's sums: every path takes a partition's inner blocks first,
   /// so that the order of its sums is one.
+  /// The inner pass (every path runs it first) begins by clearing the partition's sums of the
+  /// particles beyond it (outbound_): their particle pass only read them.
   template <bool Track, bool DashpotFull>
   void partition_pass(const particles_type& p, const detail::particle_blocks& layout,
                       std::size_t c, bool crossing) {
+    if (!crossing) {
+      scalar_type* __restrict sums = partial_force_[c].data();
+      for (const std::uint32_t j : outbound_[c])
+        for (int a = 0; a < dimension; ++a) sums[std::size_t(j) * dimension + a] = scalar_type(0);
+    }
     for (std::size_t b = c * layout.per_partition; b < (c + 1) * layout.per_partition; ++b)
       if (bool(crossing_[b]) == crossing)
         pair_pass<Track, DashpotFull>(p, b, partial_force_[c].data(), scratch_[c]);
@@ -1120,28 +1129,29 @@ class particle_system {
   }
 #endif
 
-  /// Pass 2 on particle block b: F_i = the partitions' sums of pass 1 added in partition order,
-  /// then background friction. The pass clears what it read, so that the partitions' sums are
-  /// zero when the next pass 1 starts: the thread that reads a particle's sums also clears them,
-  /// and no thread writes a whole array of them.
+  /// Pass 2 on particle block b of partition q: F_i = the sums of partitions 0 … q added in
+  /// partition order (a later partition adds nothing to i), then background friction. It clears
+  /// its own partition's sums, which the next pass 1 starts from; an earlier partition c's sums of
+  /// i are only read here and cleared by c's next pass 1, so that a line the pass of c wrote comes
+  /// to this thread once and goes back once.
   template <bool Track, bool AffineFriction>
   void particle_pass(particles_type& p, std::size_t b, const detail::particle_blocks& layout) {
     using S = scalar_type;
     constexpr int D = dimension;
-    const std::size_t partitions = layout.partitions;
+    const std::size_t own = layout.partition_of(b);
     const std::size_t begin = layout.begin(b), end = layout.end(b);
     S* __restrict force = p.forces().data()->data();
+    const S* first_partial = partial_force_[0].data();
+    S* own_partial = partial_force_[own].data();
     double background = 0;
     for (std::size_t i = begin; i < end; ++i) {
       S sum[D];
-      S* __restrict first_partial = partial_force_[0].data() + i * D;
-      for (int a = 0; a < D; ++a) sum[a] = first_partial[a];
-      for (int a = 0; a < D; ++a) first_partial[a] = S(0);
-      for (std::size_t c = 1; c < partitions; ++c) {
-        S* __restrict partial = partial_force_[c].data() + i * D;
+      for (int a = 0; a < D; ++a) sum[a] = first_partial[i * D + a];
+      for (std::size_t c = 1; c <= own; ++c) {
+        const S* partial = partial_force_[c].data() + i * D;
         for (int a = 0; a < D; ++a) sum[a] += partial[a];
-        for (int a = 0; a < D; ++a) partial[a] = S(0);
       }
+      for (int a = 0; a < D; ++a) own_partial[i * D + a] = S(0);
       if constexpr (Damping::enabled) {
         const S gamma = damping_.coefficient;
         const S* vi = p.velocities()[i].data();
@@ -1464,10 +1474,22 @@ class particle_system {
     for (auto& f : partial_force_) f.assign(n * std::size_t(dimension), scalar_type(0));
     block_flows_.assign(blocks, {});
     crossing_.assign(blocks, 0);
+    outbound_.resize(layout.partitions);
+    const std::uint32_t* second = pairs().second();
+    for (std::size_t c = 0; c < layout.partitions; ++c) {
+      auto& out = outbound_[c];
+      out.clear();
+      const std::size_t end = layout.start(c + 1);
+      const std::size_t pairs_begin = block_pairs(layout, c * layout.per_partition).first;
+      const std::size_t pairs_end = block_pairs(layout, (c + 1) * layout.per_partition - 1).second;
+      for (std::size_t k = pairs_begin; k < pairs_end; ++k)
+        if (second[k] >= end) out.push_back(second[k]);
+      std::sort(out.begin(), out.end());
+      out.erase(std::unique(out.begin(), out.end()), out.end());
+    }
     if constexpr (checks_skin) {
       // a search that updates every step keeps all blocks in order (the overlapped step needs a
       // list that holds for many steps)
-      const std::uint32_t* second = pairs().second();
       for (std::size_t b = 0; b < blocks; ++b) {
         const std::size_t end = layout.start(layout.partition_of(b) + 1);
         const auto [first_pair, last_pair] = block_pairs(layout, b);
@@ -1495,6 +1517,8 @@ class particle_system {
   std::vector<detail::own_line<bool>> moved_;  // per block: a particle moved beyond the skin
   // per block: a pair reaches beyond the block's partition (resize_buffers)
   std::vector<std::uint8_t> crossing_;
+  std::vector<std::vector<std::uint32_t>>
+      outbound_;              // per partition: the particles beyond it its pairs reach
   bool list_changed_ = true;  // since resize_buffers
   // the overlapped step's progress: per member, the last step whose drift and whose pass 1 it
   // finished (copies start afresh)
