@@ -14,6 +14,8 @@
 //   step_speedup      two threads against one on one system, in alternating batches of steps
 //                     in one process, so that both see the same load from the machine's other
 //                     work: per-step time of each one's fastest batch and the ratios
+//   observers         one sample of the seed program's observers on the seed scene: stress,
+//                     fabric (with rattlers), energies, and the three together (a trace row)
 //   region_sync       one parallel region of two threads with two barriers and no work, the
 //                     synchronisation a step pays: granum's thread team (team:1) against an
 //                     OpenMP region (team:0, the runtime the step ran on before)
@@ -204,6 +206,23 @@ void step(benchmark::State& state) {
   time_steps(state, sys, p);
   state.counters["threads"] = sys.threads_for(p.size());
   state.counters["builds"] = double(sys.search().rebuild_count());
+}
+
+/// One sample of an observer (range(1): 0 stress, 1 fabric, 2 energies, 3 all three, as a row of
+/// cyclic_pure_shear's trace) on the prepared seed scene, on range(2) threads.
+void observers(benchmark::State& state) {
+  const auto& pk = packing_of<double, 2>(state.range(0));
+  auto p = pk.particles;
+  auto sys = seed_system(pk, seed_law<double, 2>(), damping::background_friction<double>(0.0294),
+                         true, int(state.range(2)));
+  sys.prepare(p);
+  const std::int64_t which = state.range(1);
+  for (auto _ : state) {
+    if (which == 0 || which == 3) benchmark::DoNotOptimize(observe::stress(sys, p));
+    if (which == 1 || which == 3) benchmark::DoNotOptimize(observe::fabric(sys, p));
+    if (which == 2 || which == 3) benchmark::DoNotOptimize(observe::energies(sys, p));
+  }
+  state.SetItemsProcessed(state.iterations() * std::int64_t(p.size()));
 }
 
 /// Two threads against one on the same system and packing (9 000 disks for N:10000, as step's),
@@ -534,6 +553,11 @@ BENCHMARK(step<double, 3>)
     ->UseRealTime();
 BENCHMARK(frictional_step<double, 2>)->Arg(10000)->ArgName("N")->UseRealTime();
 BENCHMARK(frictional_step<double, 3>)->Arg(10000)->ArgName("N")->UseRealTime();
+BENCHMARK(observers)
+    ->ArgsProduct({{10000}, {0, 1, 2, 3}, {1, 2}})
+    ->ArgNames({"N", "observer", "threads"})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(step_speedup)->Arg(10000)->ArgName("N")->UseRealTime()->MinTime(3.0);
 BENCHMARK(region_sync)->Arg(0)->Arg(1)->ArgName("team")->UseRealTime();
 BENCHMARK(step_order)

@@ -7,8 +7,11 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <random>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <granum/run/observers.hpp>
 
@@ -182,6 +185,48 @@ TEST_CASE("fabric: three disks in a triangle, an open chain, and iterated rattle
     CHECK(f.coordination == doctest::Approx(4.0 / 3));
     CHECK(f.rattlers == 3);
   }
+}
+
+TEST_CASE("fabric: the rattlers of a random packing are those removed round by round") {
+  // disks at random positions, sized for about four contacts each: many have fewer, and removing
+  // them leaves others short in turn; against the definition, every particle short of D + 1
+  // contacts among the rest removed at once, then the counts again
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double r = fabric_radius;
+  const int n = 600;
+  const vec<double, 2> box{40 * r, 40 * r};  // n π r² / area ≈ 1.18: contacts ≈ 4.7 per disk
+  particles<double, 2> p;
+  for (int i = 0; i < n; ++i)
+    p.add_with_density(vec<double, 2>{u(rng) * box[0], u(rng) * box[1]}, r * (0.8 + 0.4 * u(rng)),
+                       20.0);
+  auto q = p;
+  granum::particle_system sys(contact::linear_spring_dashpot<double>(1e4, 0.0),
+                              boundary::periodic_box<2>(box), neighbor::all_pairs{});
+  sys.prepare(q);
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> contacts;
+  sys.for_each_contact(q, [&](const auto& c) { contacts.emplace_back(c.i, c.j); });
+  std::vector<char> gone(n, 0);
+  std::size_t rounds = 0;
+  for (bool changed = true; changed; ++rounds) {
+    std::vector<int> z(n, 0);
+    for (auto [i, j] : contacts)
+      if (!gone[i] && !gone[j]) ++z[i], ++z[j];
+    changed = false;
+    for (int i = 0; i < n; ++i)
+      if (!gone[i] && z[i] < 3) gone[i] = 1, changed = true;
+  }
+  std::size_t rattlers = 0, kept_contacts = 0;
+  for (char g : gone) rattlers += std::size_t(g);
+  for (auto [i, j] : contacts) kept_contacts += std::size_t(!gone[i] && !gone[j]);
+  REQUIRE(rounds > 3);  // removals cascade
+  REQUIRE(rattlers > 20);
+  REQUIRE(rattlers < std::size_t(n) / 2);
+  const auto f = observe::fabric(sys, q);
+  CHECK(f.contacts == contacts.size());
+  CHECK(f.rattlers == rattlers);
+  CHECK(f.coordination_without_rattlers ==
+        doctest::Approx(2.0 * double(kept_contacts) / double(n - int(rattlers))));
 }
 
 TEST_CASE("fabric: a stretched triangular crystal, with a vacancy and a rattler in it") {

@@ -707,8 +707,12 @@ class particle_system {
     std::vector<std::exception_ptr> errors(blocks);
     auto block = [&](std::size_t b) {
       try {
+        // a block sums into a local copy (its registers, not a cache line that the next block's
+        // thread writes) and stores it once
+        Acc sum = zero;
         contacts_between(p, rows[layout.begin(b)], rows[layout.end(b)],
-                         [&](const contact_view<dimension>& c) { fn(partial[b], c); });
+                         [&](const contact_view<dimension>& c) { fn(sum, c); });
+        partial[b] = std::move(sum);
       } catch (...) {
         errors[b] = std::current_exception();
       }

@@ -116,30 +116,34 @@ fabric_measure<System::dimension> fabric(const System& sys, const Particles& p) 
   const double trace = out.tensor.trace();
   out.anisotropy = trace > 0 ? (out.tensor(1, 1) - out.tensor(0, 0)) / trace : 0.0;
 
-  // rattlers: remove particles with fewer than D + 1 contacts (frictional: 2) until none is left
-  constexpr int least = [] {
+  // rattlers: remove particles with fewer than D + 1 contacts (frictional: 2) until none is left,
+  // the particles outside the contact graph's core of that degree, by peeling: a particle
+  // removed lowers its remaining neighbours' counts, and one that falls below the least is
+  // removed in turn (the core does not depend on the order)
+  constexpr std::uint32_t least = [] {
     if constexpr (requires { requires System::frictional; }) {
       return 2;
     } else {
       return D + 1;
     }
   }();
-  std::vector<int> z(n, 0);
+  std::vector<std::uint32_t> z(n, 0), offset(n + 1, 0), neighbours(2 * pairs.size());
   for (auto [i, j] : pairs) ++z[i], ++z[j];
-  std::vector<bool> rattler(n, false);
-  bool changed = true;
-  while (changed) {
-    changed = false;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!rattler[i] && z[i] < least) {
-        rattler[i] = true;
-        changed = true;
-      }
-    }
-    if (changed) {
-      std::fill(z.begin(), z.end(), 0);
-      for (auto [i, j] : pairs)
-        if (!rattler[i] && !rattler[j]) ++z[i], ++z[j];
+  for (std::size_t i = 0; i < n; ++i) offset[i + 1] = offset[i] + z[i];
+  {
+    std::vector<std::uint32_t> next(offset.begin(), offset.end() - 1);
+    for (auto [i, j] : pairs) neighbours[next[i]++] = j, neighbours[next[j]++] = i;
+  }
+  std::vector<char> rattler(n, 0);
+  std::vector<std::uint32_t> removed;
+  for (std::size_t i = 0; i < n; ++i)
+    if (z[i] < least) rattler[i] = 1, removed.push_back(std::uint32_t(i));
+  while (!removed.empty()) {
+    const std::uint32_t i = removed.back();
+    removed.pop_back();
+    for (std::uint32_t k = offset[i]; k < offset[i + 1]; ++k) {
+      const std::uint32_t j = neighbours[k];
+      if (!rattler[j] && --z[j] < least) rattler[j] = 1, removed.push_back(j);
     }
   }
   std::size_t kept_contacts = 0;
