@@ -226,12 +226,15 @@ void observers(benchmark::State& state) {
 }
 
 /// Two threads against one on the same system and packing (9 000 disks for N:10000, as step's),
-/// in alternating batches of 100 steps: on a shared machine a core's speed moves by tens of per
-/// cent within seconds, and batches side by side see the same load. Counters: t1_us and t2_us,
-/// the per-step time of each one's fastest batch; speedup_best = t1_us / t2_us; speedup_paired,
-/// the median over rounds of the ratio of a round's two batches. Each batch starts with one step
-/// not timed (the team's worker wakes from its sleep there).
+/// in alternating batches of 125 steps: on a shared machine a core's speed moves by tens of per
+/// cent within seconds, and batches side by side see the same load. With observe:1 each batch
+/// ends with one sample of the seed program's observers (stress, fabric, energies, and the
+/// energies again for the balance: its 80 samples per 10 000-step cycle). Counters: t1_us and
+/// t2_us, the per-step time of each one's fastest batch; speedup_best = t1_us / t2_us;
+/// speedup_paired, the median over rounds of the ratio of a round's two batches. Each batch
+/// starts with one step not timed (the team's worker wakes from its sleep there).
 void step_speedup(benchmark::State& state) {
+  const bool observe = state.range(1) != 0;
   const auto& pk = packing_of<double, 2>(state.range(0));
   auto p = pk.particles;
   auto sys =
@@ -240,7 +243,7 @@ void step_speedup(benchmark::State& state) {
   const double dt = 1.3e-5;
   double t = 0;
   velocity_verlet stepper;
-  constexpr int batch = 100;
+  constexpr int batch = 125;
   auto run = [&](int threads) {
     sys.set_threads(threads);
     benchmark::DoNotOptimize(stepper.do_step(sys, p, t, dt));
@@ -249,6 +252,12 @@ void step_speedup(benchmark::State& state) {
     for (int k = 0; k < batch; ++k) {
       benchmark::DoNotOptimize(stepper.do_step(sys, p, t, dt));
       t += dt;
+    }
+    if (observe) {
+      benchmark::DoNotOptimize(observe::stress(sys, p));
+      benchmark::DoNotOptimize(observe::fabric(sys, p));
+      benchmark::DoNotOptimize(observe::energies(sys, p));
+      benchmark::DoNotOptimize(observe::energies(sys, p));
     }
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / batch;
   };
@@ -558,7 +567,11 @@ BENCHMARK(observers)
     ->ArgNames({"N", "observer", "threads"})
     ->UseRealTime()
     ->Unit(benchmark::kMicrosecond);
-BENCHMARK(step_speedup)->Arg(10000)->ArgName("N")->UseRealTime()->MinTime(3.0);
+BENCHMARK(step_speedup)
+    ->ArgsProduct({{10000}, {0, 1}})
+    ->ArgNames({"N", "observe"})
+    ->UseRealTime()
+    ->MinTime(3.0);
 BENCHMARK(region_sync)->Arg(0)->Arg(1)->ArgName("team")->UseRealTime();
 BENCHMARK(step_order)
     ->ArgsProduct({{10000, 1000000}, {0, 1}})
