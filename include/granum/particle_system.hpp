@@ -177,9 +177,10 @@ struct particle_blocks {
 /// Fills the contact view of the touching pair (i, j) of geometry g and overlap rate δ̇ with the
 /// law's force, its conservative part, φ(δ) and φ''(δ) where the law has them.
 template <int D, class Law, class View>
-void describe_contact(View& c, const Law& law, std::uint32_t i, std::uint32_t j,
-                      const contact_geometry<double, D>& g, double overlap_rate,
-                      typename Law::scalar_type radius_i, typename Law::scalar_type radius_j) {
+GRANUM_ALWAYS_INLINE void describe_contact(View& c, const Law& law, std::uint32_t i,
+                                           std::uint32_t j, const contact_geometry<double, D>& g,
+                                           double overlap_rate, typename Law::scalar_type radius_i,
+                                           typename Law::scalar_type radius_j) {
   using S = typename Law::scalar_type;
   c.i = i;
   c.j = j;

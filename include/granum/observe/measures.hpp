@@ -36,7 +36,13 @@ mat<double, System::dimension> stress(const System& sys, const Particles& p, boo
   constexpr int D = System::dimension;
   mat<double, D> sigma = detail::sum_over_contacts(
       sys, p, mat<double, D>(mat<double, D>::Zero()),
-      [](mat<double, D>& sum, const auto& c) { sum += c.force_vector() * c.branch.transpose(); },
+      [](mat<double, D>& sum, const auto& c) {
+        // entry by entry: a D × D temporary is stored by columns and loaded whole, which stalls
+        // the store forwarding once per contact
+        const vec<double, D> f = c.force_vector();
+        for (int b = 0; b < D; ++b)
+          for (int a = 0; a < D; ++a) sum(a, b) += f[a] * c.branch[b];
+      },
       [](mat<double, D>& total, const mat<double, D>& block) { total += block; });
   if (kinetic) {
     for (std::size_t i = 0; i < p.size(); ++i) {
@@ -100,7 +106,8 @@ fabric_measure<System::dimension> fabric(const System& sys, const Particles& p) 
   contacts_seen seen = detail::sum_over_contacts(
       sys, p, contacts_seen{},
       [](contacts_seen& sum, const auto& c) {
-        sum.tensor += 2.0 * c.normal * c.normal.transpose();
+        for (int b = 0; b < D; ++b)  // entry by entry, as the stress's sum
+          for (int a = 0; a < D; ++a) sum.tensor(a, b) += (2.0 * c.normal[a]) * c.normal[b];
         sum.pairs.emplace_back(c.i, c.j);
       },
       [](contacts_seen& total, const contacts_seen& block) {
