@@ -27,6 +27,14 @@ Acc sum_over_contacts(const System& sys, const Particles& p, const Acc& zero, Fn
     return acc;
   }
 }
+/// m += (s u) ⊗ v entry by entry (an Eigen u * vᵀ temporary is stored by columns and loaded
+/// whole, which stalls the store forwarding once per term of a sum).
+template <int D>
+void add_outer_product(mat<double, D>& m, double s, const vec<double, D>& u,
+                       const vec<double, D>& v) {
+  for (int b = 0; b < D; ++b)
+    for (int a = 0; a < D; ++a) m(a, b) += (s * u[a]) * v[b];
+}
 }  // namespace detail
 
 /// σ = (1/V) [Σ_c f_c ⊗ l_c + Σ_i m_i v'_i ⊗ v'_i] (Love–Weber; kinetic part optional).
@@ -37,11 +45,7 @@ mat<double, System::dimension> stress(const System& sys, const Particles& p, boo
   mat<double, D> sigma = detail::sum_over_contacts(
       sys, p, mat<double, D>(mat<double, D>::Zero()),
       [](mat<double, D>& sum, const auto& c) {
-        // entry by entry: a D × D temporary is stored by columns and loaded whole, which stalls
-        // the store forwarding once per contact
-        const vec<double, D> f = c.force_vector();
-        for (int b = 0; b < D; ++b)
-          for (int a = 0; a < D; ++a) sum(a, b) += f[a] * c.branch[b];
+        detail::add_outer_product<D>(sum, 1.0, c.force_vector(), c.branch);
       },
       [](mat<double, D>& total, const mat<double, D>& block) { total += block; });
   if (kinetic) {
@@ -106,8 +110,7 @@ fabric_measure<System::dimension> fabric(const System& sys, const Particles& p) 
   contacts_seen seen = detail::sum_over_contacts(
       sys, p, contacts_seen{},
       [](contacts_seen& sum, const auto& c) {
-        for (int b = 0; b < D; ++b)  // entry by entry, as the stress's sum
-          for (int a = 0; a < D; ++a) sum.tensor(a, b) += (2.0 * c.normal[a]) * c.normal[b];
+        detail::add_outer_product<D>(sum.tensor, 2.0, c.normal, c.normal);
         sum.pairs.emplace_back(c.i, c.j);
       },
       [](contacts_seen& total, const contacts_seen& block) {
